@@ -1,0 +1,122 @@
+"""Ocean currents: world-frame velocity v_f(t) with a consistent acceleration a_f(t).
+
+A current is any callable ``current(t) -> (v_f, a_f)`` (two world-frame 3-vectors);
+the shapes here cover the thesis' scenarios. The fluid is uniform in space and
+irrotational (thesis 4.2.1).
+"""
+import abc
+from dataclasses import dataclass
+
+import numpy as np
+
+
+class Current(abc.ABC):
+    """Base class; subclasses implement __call__(t) -> (v_f, a_f)."""
+
+    @abc.abstractmethod
+    def __call__(self, t):
+        """World-frame (v_f, a_f) at time t."""
+
+
+def _vec3(v, name):
+    a = np.asarray(v, dtype=float).reshape(-1)
+    if a.shape != (3,) or not np.all(np.isfinite(a)):
+        raise ValueError(f"{name} must be a finite world-frame 3-vector [x, y, z] in m/s, got {v!r}")
+    return a
+
+
+@dataclass(frozen=True)
+class Constant(Current):
+    """A steady current: v_f constant, a_f = 0."""
+    velocity: tuple = (0.0, 0.0, 0.0)
+
+    def __post_init__(self):
+        object.__setattr__(self, "velocity", tuple(_vec3(self.velocity, "current velocity")))
+
+    def __call__(self, t):
+        return np.array(self.velocity), np.zeros(3)
+
+
+def _smoothstep(x):
+    """C1 ramp 0 -> 1 on [0, 1] and its derivative."""
+    x = min(max(x, 0.0), 1.0)
+    return x * x * (3.0 - 2.0 * x), 6.0 * x * (1.0 - x)
+
+
+@dataclass(frozen=True)
+class Step(Current):
+    """Current switching on to ``velocity`` at ``start`` with a C1 ramp of ``ramp`` seconds.
+
+    With ``ramp = 0`` the step is ideal: v_f jumps and a_f = 0 (its Dirac impulse is not
+    representable); a finite ramp gives the fluid-acceleration forces of the transition.
+    """
+    velocity: tuple = (1.0, 0.0, 0.0)
+    start: float = 0.0
+    ramp: float = 0.0
+
+    def __post_init__(self):
+        object.__setattr__(self, "velocity", tuple(_vec3(self.velocity, "current velocity")))
+        if not (np.isfinite(self.start) and np.isfinite(self.ramp) and self.ramp >= 0):
+            raise ValueError(f"Step: start must be finite and ramp >= 0 s, got start={self.start}, ramp={self.ramp}")
+
+    def _profile(self, t):
+        if self.ramp == 0.0:
+            return (1.0 if t >= self.start else 0.0), 0.0
+        s, ds = _smoothstep((t - self.start) / self.ramp)
+        return s, ds / self.ramp
+
+    def __call__(self, t):
+        s, ds = self._profile(t)
+        v = np.array(self.velocity)
+        return s * v, ds * v
+
+
+@dataclass(frozen=True)
+class Pulse(Current):
+    """``velocity`` from ``start`` for ``duration`` seconds, on and off with C1 ramps.
+
+    The thesis' comparative study (6.5): Pulse((1, 1, 0), duration=0.2).
+    """
+    velocity: tuple = (1.0, 1.0, 0.0)
+    duration: float = 0.2
+    start: float = 0.0
+    ramp: float = 0.0
+
+    def __post_init__(self):
+        object.__setattr__(self, "velocity", tuple(_vec3(self.velocity, "current velocity")))
+        if not (self.duration > 0 and self.ramp >= 0 and 2 * self.ramp <= self.duration):
+            raise ValueError(f"Pulse: need duration > 0 and 0 <= ramp <= duration/2, "
+                             f"got duration={self.duration}, ramp={self.ramp}")
+
+    def __call__(self, t):
+        on = Step(self.velocity, self.start, self.ramp)
+        off = Step(self.velocity, self.start + self.duration - self.ramp, self.ramp)
+        v1, a1 = on(t)
+        v2, a2 = off(t)
+        return v1 - v2, a1 - a2
+
+
+class _Checked(Current):
+    """Wraps a user callable and checks what it returns, naming the time."""
+
+    def __init__(self, fn):
+        self.fn = fn
+
+    def __call__(self, t):
+        out = self.fn(t)
+        try:
+            v, a = out
+        except (TypeError, ValueError):
+            raise ValueError(f"current function must return (v_f, a_f), got {out!r} at t={t}") from None
+        return _vec3(v, f"current v_f at t={t}"), _vec3(a, f"current a_f at t={t}")
+
+
+def as_current(spec):
+    """A Current from None (still water), a 3-vector (constant), a Current, or fn(t)->(v_f, a_f)."""
+    if spec is None:
+        return Constant()
+    if isinstance(spec, Current):
+        return spec
+    if callable(spec):
+        return _Checked(spec)
+    return Constant(tuple(_vec3(spec, "current velocity")))

@@ -1,0 +1,48 @@
+"""Loading the plant's MJCF (a path, an XML string or an MjSpec) and deriving variants from it."""
+import os
+from pathlib import Path
+
+import mujoco
+
+from .. import mjcf as _mjcf
+
+
+def default_mjcf() -> Path:
+    """The shipped thesis URVM, ``mjcf/urvm.xml``."""
+    return _mjcf.path("urvm.xml")
+
+
+def load_spec(mjcf=None) -> tuple:
+    """(MjSpec, source description) from None (the thesis model), a path, an XML string or an MjSpec."""
+    if mjcf is None:
+        mjcf = default_mjcf()
+    if isinstance(mjcf, mujoco.MjSpec):
+        return mjcf.copy(), "MjSpec"
+    if isinstance(mjcf, (str, os.PathLike)) and not str(mjcf).lstrip().startswith("<"):
+        p = Path(mjcf)
+        if not p.is_file():
+            raise FileNotFoundError(f"MJCF file not found: {p}")
+        try:
+            return mujoco.MjSpec.from_file(str(p)), str(p)
+        except Exception as e:  # mujoco raises ValueError with the parser's message
+            raise ValueError(f"{p}: {e}") from None
+    try:
+        return mujoco.MjSpec.from_string(str(mjcf)), "MJCF string"
+    except Exception as e:
+        raise ValueError(f"MJCF string: {e}") from None
+
+
+def weld_vehicle(spec: mujoco.MjSpec, source: str) -> None:
+    """Remove the vehicle's free joint: the vehicle is welded to the world (thesis 5.3.2)."""
+    free = [j for j in spec.joints if j.type == mujoco.mjtJoint.mjJNT_FREE]
+    if not free:
+        raise ValueError(f"{source}: fixed_base=True needs a vehicle with a free joint to weld; none found")
+    for j in free:
+        spec.delete(j)
+
+
+def compile_spec(spec: mujoco.MjSpec, source: str) -> mujoco.MjModel:
+    try:
+        return spec.compile()
+    except Exception as e:
+        raise ValueError(f"{source}: MuJoCo could not compile the model: {e}") from None
