@@ -13,10 +13,12 @@ actuator callbacks hand MuJoCo their [Omega_dot, u_a_dot] (act_dot) and thrust (
 so MuJoCo's own integrator (Euler or RK4) integrates the thruster states with the rigid bodies.
 
 MuJoCo callbacks are process-global: one dispatcher serves every Plant, keyed by the model's
-address. A second run of the passive stage on the same position stage (mj_forwardSkip past
+address, and it is installed only while a Plant computes (``callbacks()``): MuJoCo cannot compile
+a model while Python callbacks are installed, so they must not stay installed between calls. A second run of the passive stage on the same position stage (mj_forwardSkip past
 mjSTAGE_POS) is detected by comparing d.M with what this layer last wrote, so M_A is never
 added twice.
 """
+import contextlib
 import weakref
 
 import mujoco
@@ -52,11 +54,22 @@ def _act_bias(m, d, i):
     return layer.thrust_of(d, i)
 
 
-def _install_callbacks():
-    if mujoco.get_mjcb_passive() is not _passive:
-        mujoco.set_mjcb_passive(_passive)
-        mujoco.set_mjcb_act_dyn(_act_dyn)
-        mujoco.set_mjcb_act_bias(_act_bias)
+@contextlib.contextmanager
+def callbacks():
+    """Install the dispatcher for the duration of a block; restore what was there before."""
+    prev = (mujoco.get_mjcb_passive(), mujoco.get_mjcb_act_dyn(), mujoco.get_mjcb_act_bias())
+    if prev[0] is _passive:
+        yield
+        return
+    mujoco.set_mjcb_passive(_passive)
+    mujoco.set_mjcb_act_dyn(_act_dyn)
+    mujoco.set_mjcb_act_bias(_act_bias)
+    try:
+        yield
+    finally:
+        mujoco.set_mjcb_passive(prev[0])
+        mujoco.set_mjcb_act_dyn(prev[1])
+        mujoco.set_mjcb_act_bias(prev[2])
 
 
 class _DataCache:
@@ -100,7 +113,6 @@ class HydroLayer:
         self._vel6 = np.zeros(6)
         _LAYERS[m._address] = self
         self._model_ref = m
-        _install_callbacks()
 
     def cache(self, d):
         c = self._caches.get(d._address)

@@ -9,7 +9,7 @@ from ..spatial3 import skew
 from ..state import State, euler_to_quat, quat_to_rotation, rotation_to_euler
 from ..thrusters import thruster_map
 from .annotations import parse
-from .layer import HydroLayer
+from .layer import HydroLayer, callbacks
 from .model_io import compile_spec, load_spec, weld_vehicle
 
 INTEGRATORS = {"rk4": mujoco.mjtIntegrator.mjINT_RK4, "euler": mujoco.mjtIntegrator.mjINT_EULER,
@@ -104,7 +104,8 @@ class Plant:
         self._hydro_of = {bh.body_id: bh for bh in h.bodies}
         self._rigid = {b: rigid_inertia(m, b) for b in range(1, m.nbody)}
         self.set_current(current)
-        mujoco.mj_forward(m, self.data)
+        with callbacks():
+            mujoco.mj_forward(m, self.data)
 
     # -- description ------------------------------------------------------------------------
     def _descends(self, b, root):
@@ -190,14 +191,16 @@ class Plant:
             d.act[self._thr_adr] = vals["omega"]
         if "ua" in vals:
             d.act[self._thr_adr + 1] = vals["ua"]
-        mujoco.mj_forward(self.model, d)
+        with callbacks():
+            mujoco.mj_forward(self.model, d)
 
     def reset(self):
         """Back to the model's reference state at t = 0, still water kept as configured."""
         self.layer.forget(self.data)
         mujoco.mj_resetData(self.model, self.data)
         self._inputs = (np.zeros(self.n_joints), np.zeros(self.n_thrusters), np.zeros(6))
-        mujoco.mj_forward(self.model, self.data)
+        with callbacks():
+            mujoco.mj_forward(self.model, self.data)
 
     def set_current(self, current):
         """A constant world-frame velocity, a ``urvm_mj.hydro.Current`` or ``fn(t) -> (v_f, a_f)``."""
@@ -227,7 +230,12 @@ class Plant:
         self._apply_inputs(tau, voltage, wrench)
         m, d = self.model, self.data
         bad = mujoco.mjtWarning.mjWARN_BADQACC
-        for _ in range(int(n)):
+        with callbacks():
+            self._step_n(m, d, int(n), bad)
+        return self.state
+
+    def _step_n(self, m, d, n, bad):
+        for _ in range(n):
             last = (d.time, d.qpos.copy(), d.qvel.copy(), d.act.copy())
             warned = d.warning[bad].number
             mujoco.mj_step(m, d)
@@ -237,12 +245,12 @@ class Plant:
                 d.time, d.qpos[:], d.qvel[:], d.act[:] = last
                 last_state = self.state
                 raise SimulationDiverged(t_bad, last_state, "non-finite accelerations or state")
-        return self.state
 
     def forward(self, tau=None, voltage=None, wrench=None):
         """Evaluate MuJoCo's forward dynamics at the current state with these inputs (no advance)."""
         self._apply_inputs(tau, voltage, wrench)
-        mujoco.mj_forward(self.model, self.data)
+        with callbacks():
+            mujoco.mj_forward(self.model, self.data)
         if not np.all(np.isfinite(self.data.qacc)):
             raise SimulationDiverged(self.data.time, self.state, "non-finite accelerations")
 

@@ -1,0 +1,71 @@
+"""The ``urvm-mj`` command: ``urvm-mj experiment NAME --out DIR`` and ``urvm-mj bench NAME``."""
+import argparse
+import importlib
+import json
+import sys
+
+from .experiments import registry
+
+
+def _experiment_parser(sub):
+    lines = "\n".join(f"  {e.name:18s} {e.title}" for e in registry.EXPERIMENTS.values())
+    p = sub.add_parser("experiment", help="run a thesis experiment into DIR/NAME/",
+                       formatter_class=argparse.RawDescriptionHelpFormatter,
+                       description="Run a thesis experiment; writes DIR/NAME/{CASE.npz, metrics.json, "
+                                   "*.png, recording.rrd}.\n\nexperiments:\n" + lines)
+    p.add_argument("name", metavar="NAME", help="experiment name (listed above)")
+    p.add_argument("--out", required=True, metavar="DIR", help="output folder (results go to DIR/NAME/)")
+    p.add_argument("--overwrite", action="store_true", help="replace an existing non-empty DIR/NAME/")
+    p.add_argument("--rerun", choices=["save", "spawn", "serve", "none"], default="save",
+                   help="Rerun sink: save DIR/NAME/recording.rrd (default), also spawn a viewer, "
+                        "also serve gRPC + web viewer, or no recording")
+    p.add_argument("--realtime", action="store_true", help="pace the live Rerun stream to real time")
+    p.add_argument("--quiet", action="store_true", help="no progress lines")
+    return p
+
+
+def _bench_parser(sub):
+    from .bench import BENCHES
+    p = sub.add_parser("bench", help="benchmarks: " + ", ".join(BENCHES))
+    bsub = p.add_subparsers(dest="bench", metavar="NAME", required=True)
+    for name, mod in BENCHES.items():
+        m = importlib.import_module(mod)
+        bp = bsub.add_parser(name, help=(m.__doc__ or "").strip().splitlines()[0])
+        bp.add_argument("--json", action="store_true", help="print the report as JSON only")
+        m.add_arguments(bp)
+    return p
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(prog="urvm-mj", description=__doc__)
+    sub = ap.add_subparsers(dest="cmd", metavar="COMMAND", required=True)
+    _experiment_parser(sub)
+    _bench_parser(sub)
+    args = ap.parse_args(argv)
+    if args.cmd == "experiment":
+        if args.name not in registry.EXPERIMENTS:
+            print(f"urvm-mj experiment: unknown experiment {args.name!r}; experiments: "
+                  f"{', '.join(registry.names())}", file=sys.stderr)
+            return 2
+        from .experiments.output import OutputExists
+        from .experiments.runner import run_experiment
+        try:
+            folder, result = run_experiment(args.name, args.out, overwrite=args.overwrite, rerun=args.rerun,
+                                            realtime=args.realtime, progress=not args.quiet)
+        except OutputExists as e:
+            print(f"urvm-mj experiment: {e}", file=sys.stderr)
+            return 2
+        print(f"{args.name}: results in {folder}")
+        print(json.dumps(result.metrics, indent=2, sort_keys=True))
+        return 0
+    if args.cmd == "bench":
+        from .bench import BENCHES
+        m = importlib.import_module(BENCHES[args.bench])
+        report = m.run(args)
+        print(json.dumps(report, indent=2) if args.json else m.table(report))
+        return 0
+    return 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

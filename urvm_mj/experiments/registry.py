@@ -1,0 +1,42 @@
+"""The experiment registry: every thesis experiment by its CLI name.
+
+An entry names the function that simulates it (returning an ExperimentResult) and the one that
+draws its figures; modules are imported when the experiment runs.
+"""
+import importlib
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class Entry:
+    name: str
+    title: str
+    module: str
+    simulate: str
+    figures: str
+
+    def load(self):
+        mod = importlib.import_module(self.module)
+        return getattr(mod, self.simulate), getattr(mod, self.figures)
+
+
+_ENTRIES = [
+    Entry("thruster-step", "Healey thruster 10 V step and thrust vs advance speed (Fig 4.5-4.8)",
+          "urvm_mj.experiments.thruster_step", "simulate", "figures"),
+    Entry("fixed-base", "pilot torques on the welded vehicle: the ideal path (5.3.2, Fig 5.2-5.3)",
+          "urvm_mj.experiments.arm_coupling", "fixed_base", "figures_fixed"),
+    Entry("mobile-base", "the same torques with the vehicle released, no thrusters (5.3.3, Fig 5.4-5.8)",
+          "urvm_mj.experiments.arm_coupling", "mobile_base", "figures_mobile"),
+]
+
+EXPERIMENTS = {e.name: e for e in _ENTRIES}
+
+
+def names():
+    return list(EXPERIMENTS)
+
+
+def get(name):
+    if name not in EXPERIMENTS:
+        raise KeyError(f"unknown experiment {name!r}; experiments: {', '.join(EXPERIMENTS)}")
+    return EXPERIMENTS[name]
