@@ -230,7 +230,7 @@ class Plant:
         self._apply_inputs(tau, voltage, wrench)
         m, d = self.model, self.data
         bad = mujoco.mjtWarning.mjWARN_BADQACC
-        with callbacks():
+        with callbacks(), np.errstate(all="ignore"):   # divergence is reported below, not as warnings
             self._step_n(m, d, int(n), bad)
         return self.state
 

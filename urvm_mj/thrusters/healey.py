@@ -68,6 +68,10 @@ def propeller_loads(p: HealeyParams, rho, omega, ua):
     omega = np.asarray(omega, dtype=float)
     ua = np.asarray(ua, dtype=float)
     up = 0.7 * p.prop_radius * omega / p.gear_ratio          # eq 4.32
+    # Evaluate on the half plane u_p >= 0 and negate back: odd symmetry then holds bit for bit
+    # (atan2(-y, -x) = atan2(y, x) - pi is not exact in floating point).
+    sgn = np.where((up < 0) | ((up == 0) & (ua < 0)), -1.0, 1.0)
+    up, ua = sgn * up, sgn * ua
     v2 = up * up + ua * ua                                     # eq 4.31
     phi = np.arctan2(ua, up)
     alpha = 0.5 * np.pi - p.pitch - phi                        # eq 4.33/4.34
@@ -75,8 +79,8 @@ def propeller_loads(p: HealeyParams, rho, omega, ua):
     lift = q * p.cl_max * np.sin(2.0 * alpha)                  # eq 4.35
     drag = q * p.cd_max * (1.0 - np.cos(2.0 * alpha))          # eq 4.36
     c, s = np.cos(phi), np.sin(phi)                            # theta = phi, eq 4.38
-    thrust = c * lift - s * drag                               # eq 4.39
-    fp = s * lift + c * drag
+    thrust = sgn * (c * lift - s * drag)                       # eq 4.39
+    fp = sgn * (s * lift + c * drag)
     tau_l = 0.7 * p.prop_radius * fp                           # eq 4.40
     return thrust, tau_l
 

@@ -1,0 +1,46 @@
+"""Analytic one-degree-of-freedom solutions on the vehicle alone (no arm).
+
+Heave under a constant force F from rest: (m + Z_wdot) w_dot = F - 1/2 rho C A w|w|, so
+w(t) = w_inf tanh(t F / ((m + Z_wdot) w_inf)) with w_inf = sqrt(2F / (rho C A)). With the added
+mass applied exactly in the mass matrix this holds even when Z_wdot = 10 x 115.8 kg >> m = 32 kg,
+where a force from the previous step's acceleration would diverge.
+"""
+import numpy as np
+import pytest
+
+from urvm_mj import Plant
+
+RHO, C = 998.0, 1.07
+
+
+def _tanh_speed(t, F, mass, area):
+    w_inf = np.sqrt(2 * F / (RHO * C * area))
+    return w_inf * np.tanh(t * F / (mass * w_inf)), w_inf
+
+
+@pytest.mark.parametrize("scale", [1.0, 10.0])
+def test_heave_step_matches_tanh(scale, vehicle_only):
+    F = 20.0
+    p = Plant(vehicle_only(added_mass_scale=scale), thrusters=False, buoyancy=True, timestep=0.001)
+    mass = 32.0 + scale * 115.8
+    area = 0.596 * 0.444
+    ts, ws = [], []
+    for _ in range(40):
+        p.step(wrench=[0, 0, F, 0, 0, 0], n=50)
+        ts.append(p.time)
+        ws.append(p.state.nu[2])
+    expect, w_inf = _tanh_speed(np.array(ts), F, mass, area)
+    assert np.max(np.abs(np.array(ws) - expect) / expect) < 1e-4
+    assert ws[-1] > 0.5 * w_inf * np.tanh(1.0 * F / (mass * w_inf))   # it really moved
+    s = p.state
+    assert np.max(np.abs(s.eta[[0, 1, 3, 4, 5]])) < 1e-12   # pure heave
+
+
+def test_terminal_surge_speed_matches_eq_4_8(vehicle_only):
+    X = 15.0
+    area = 0.061
+    p = Plant(vehicle_only(), thrusters=False, timestep=0.001, integrator="rk4")
+    p.step(wrench=[X, 0, 0, 0, 0, 0], n=15000)
+    u_inf = np.sqrt(2 * X / (RHO * C * area))
+    assert p.state.nu[0] == pytest.approx(u_inf, rel=1e-3)
+    assert abs(p.state.nu[1]) < 1e-9 and abs(p.state.nu[2]) < 1e-9
