@@ -3,4 +3,5 @@
 Speeds are reported as ratios measured in one run: these machines are shared and noisy."""
 BENCHES = {
     "plant": "urvm_mj.bench.plant",
+    "viz": "urvm_mj.bench.viz",
 }

@@ -62,23 +62,19 @@ def cylinder_drag(nu_r, center, axis, half_length, radius, coef, rho):
     beta = b - (b @ e) * e
     bb = beta @ beta
     h = half_length
-    cuts = [-h, h]
-    if bb > 0.0:
-        ls = -(alpha @ beta) / bb
-        if -h < ls < h:
-            cuts = [-h, ls, h]
-    force = np.zeros(3)
-    first = np.zeros(3)  # int l dF, for the moment
-    for lo, hi in zip(cuts[:-1], cuts[1:]):
-        half = 0.5 * (hi - lo)
-        l = 0.5 * (hi + lo) + half * _GL_X
-        vn = alpha[None, :] + l[:, None] * beta[None, :]
-        dens = np.sqrt(np.einsum("ij,ij->i", vn, vn)) * (_GL_W * half)
-        f_l = vn * dens[:, None]
-        force += f_l.sum(axis=0)
-        first += (f_l * l[:, None]).sum(axis=0)
+    # Always two pieces (split at l* when it lies inside, else at the middle): one vectorised pass.
+    ls = -(alpha @ beta) / bb if bb > 0.0 else 0.0
+    if not -h < ls < h:
+        ls = 0.0
+    lo = np.array((-h, ls))
+    half = 0.5 * (np.array((ls, h)) - lo)
+    l = ((lo + half)[:, None] + half[:, None] * _GL_X[None, :]).ravel()
+    wts = (half[:, None] * _GL_W[None, :]).ravel()
+    vn = alpha[None, :] + l[:, None] * beta[None, :]
+    dens = np.sqrt((vn * vn).sum(axis=1)) * wts
+    f_l = vn * dens[:, None]
     k = -0.5 * rho * coef * 2.0 * radius
-    force *= k
-    first *= k
+    force = k * f_l.sum(axis=0)
+    first = k * (l @ f_l)       # int l dF, for the moment
     moment = cross(c, force) + cross(e, first)
     return np.concatenate((force, moment))

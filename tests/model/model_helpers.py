@@ -1,0 +1,45 @@
+"""Shared helpers of the model tests: random URVM states and Plant comparisons."""
+import numpy as np
+
+import urvm_mj
+
+
+def random_state(rng, n_joints, n_thrusters, *, fixed_base=False, prismatic=()):
+    """A random state with large roll and pitch, random velocities, joints and thruster states."""
+    eta = np.concatenate((rng.normal(scale=2.0, size=3),
+                          rng.uniform(-1.45, 1.45, size=2),      # roll, pitch up to +-83 deg
+                          rng.uniform(-np.pi, np.pi, size=1)))
+    nu = np.concatenate((rng.normal(scale=0.6, size=3), rng.normal(scale=1.0, size=3)))
+    q = rng.uniform(-np.pi, np.pi, size=n_joints)
+    for i in prismatic:
+        q[i] = rng.uniform(-0.2, 0.3)
+    qd = rng.normal(scale=1.5, size=n_joints)
+    omega = rng.uniform(-150, 150, size=n_thrusters)
+    ua = rng.normal(scale=1.5, size=n_thrusters)
+    if fixed_base:
+        eta, nu = np.zeros(6), np.zeros(6)
+    return urvm_mj.State(t=float(rng.uniform(0, 5)), eta=eta, nu=nu, q=q, qd=qd, omega=omega, ua=ua)
+
+
+def random_inputs(rng, n_joints, n_thrusters):
+    tau = rng.normal(scale=2.0, size=n_joints)
+    voltage = rng.uniform(-12, 12, size=n_thrusters)
+    wrench = rng.normal(scale=5.0, size=6)
+    current = (rng.normal(scale=0.5, size=3), rng.normal(scale=0.5, size=3))
+    return tau, voltage, wrench, current
+
+
+def assert_close(a, b, rel, what=""):
+    """|a - b| <= rel * max(|b|, 1e-3) componentwise against the vector's own scale."""
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    scale = max(float(np.max(np.abs(b))) if b.size else 0.0, 1e-3)
+    err = float(np.max(np.abs(a - b))) if b.size else 0.0
+    assert err <= rel * scale, f"{what}: max error {err:.3e} > {rel:.0e} x scale {scale:.3e}\n model {a}\n ref   {b}"
+    return err / scale
+
+
+def plant_accelerations(plant, state, tau, voltage, wrench, current):
+    v_f, a_f = current
+    plant.set_current(lambda t: (v_f, a_f))
+    plant.set_state(state)
+    return plant.accelerations(tau=tau, voltage=voltage, wrench=wrench)

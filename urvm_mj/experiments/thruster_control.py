@@ -1,0 +1,100 @@
+"""thruster-control (thesis 6.3, Fig 6.7-6.9): model-based velocity control of one Healey thruster,
+a 7 N thrust command from rest, vehicle held still: thrust, Omega, u_a and the observer's u_a^e.
+
+The controller's thruster parameters come from the description (``URVM.thesis()``), its inputs
+from ``Measurement.from_plant`` (propeller rates only); the plant's u_a is recorded for the plot.
+"""
+import numpy as np
+
+from ..control import Measurement, ThrustController
+from ..plant import Plant
+from .progress import Progress, Silent
+from .result import ExperimentResult, stack
+from .run_loop import record
+
+NAME = "thruster-control"
+
+
+def settling_time(t, y, target, rel=0.01):
+    """First time after which |y - target| <= rel |target| for good (None if never)."""
+    out = np.abs(y - target) > rel * abs(target)
+    if not out.any():
+        return float(t[0])
+    last = int(np.nonzero(out)[0][-1])
+    return None if last == len(t) - 1 else float(t[last + 1])
+
+
+def simulate(*, mjcf=None, desc=None, thrust=7.0, thruster=0, duration=1.0, voltage_limit=None, k_fb=-1.0,
+             period=None, discrete_gain=True, integrator="rk4", timestep=0.001, record_every=5, progress=True):
+    """Step the thrust demand of thruster ``thruster`` to ``thrust`` N at t = 0 (others 0 N).
+
+    period: controller period (default: the plant timestep), zero-order hold in between.
+    """
+    from ..model import URVM
+    desc = URVM.thesis() if desc is None else desc
+    plant = Plant(mjcf, fixed_base=True, integrator=integrator, timestep=timestep)
+    period = plant.timestep if period is None else float(period)
+    hold = int(round(period / plant.timestep))
+    if hold < 1 or abs(hold * plant.timestep - period) > 1e-12:
+        raise ValueError(f"period {period} s must be a whole number of plant steps ({plant.timestep} s)")
+    ctl = ThrustController(tuple(t.params for t in desc.thrusters), desc.density, names=desc.thruster_names,
+                           k_fb=k_fb, period=period, voltage_limit=voltage_limit, discrete_gain=discrete_gain)
+    k = int(thruster)
+    cmd = np.zeros(len(desc.thrusters))
+    cmd[k] = thrust
+    n = int(round(duration / plant.timestep))
+    prog = Progress(NAME, n) if progress else Silent()
+    rows, volts = [], None
+    for i in range(n + 1):
+        if i % hold == 0:
+            m = Measurement.from_plant(plant)
+            volts = ctl(cmd, m.omega, m.t)
+        if i % record_every == 0 or i == n:
+            plant.forward(voltage=volts)
+            rows.append(record(plant, {"thrust_cmd": cmd.copy(), "ua_est": ctl.ua_est.copy(),
+                                       "omega_d": ctl.last["omega_d"].copy()}))
+        if i < n:
+            plant.step(voltage=volts)
+            prog.update(i + 1)
+    c = stack(rows)
+    t, T = c["t"], c["thrust"][:, k]
+    ts = settling_time(t, T, thrust)
+    after = t >= (ts if ts is not None else t[-1])
+    metrics = {
+        "thruster": desc.thruster_names[k],
+        "thrust_cmd_N": thrust,
+        "controller_period_s": period,
+        "feedback_gain_applied": float(ctl._gain[k]),
+        "voltage_limit_V": voltage_limit,
+        "settling_time_1pct_s": ts,
+        "max_abs_thrust_error_after_settling_N": float(np.max(np.abs(T[after] - thrust))),
+        "final_thrust_N": float(T[-1]),
+        "final_omega_rad_s": float(c["omega"][-1, k]),
+        "max_voltage_V": float(np.max(np.abs(c["voltage"][:, k]))),
+        "final_ua_m_s": float(c["ua"][-1, k]),
+        "final_ua_est_m_s": float(c["ua_est"][-1, k]),
+        "max_abs_ua_observer_error_m_s": float(np.max(np.abs(c["ua"][:, k] - c["ua_est"][:, k]))),
+        "max_abs_thrust_other_thrusters_N": float(np.max(np.abs(np.delete(c["thrust"], k, axis=1)))),
+    }
+    return ExperimentResult(NAME, {"control": c}, metrics, model=plant.model, info={"thruster": k})
+
+
+def figures(result, folder, plt):
+    c = result.case("control")
+    k = result.info.get("thruster", 0)
+    t = c["t"]
+    fig, ax = plt.subplots(figsize=(7, 4))
+    ax.plot(t, c["thrust"][:, k], label="delivered")
+    ax.plot(t, c["thrust_cmd"][:, k], "--", label="commanded")
+    ax.set_xlabel("t (s)"); ax.set_ylabel("thrust (N)"); ax.legend(); ax.set_title("Fig 6.7 thrust history")
+    fig.tight_layout(); fig.savefig(folder / "fig6_7_thrust.png", dpi=110); plt.close(fig)
+    fig, ax = plt.subplots(figsize=(7, 4))
+    ax.plot(t, c["omega"][:, k], label="Omega")
+    ax.plot(t, c["omega_d"][:, k], "--", label="Omega_d")
+    ax.set_xlabel("t (s)"); ax.set_ylabel("rad/s"); ax.legend(); ax.set_title("Fig 6.8 controlled propeller rate")
+    fig.tight_layout(); fig.savefig(folder / "fig6_8_omega.png", dpi=110); plt.close(fig)
+    fig, ax = plt.subplots(figsize=(7, 4))
+    ax.plot(t, c["ua"][:, k], label="u_a (plant)")
+    ax.plot(t, c["ua_est"][:, k], "--", label="u_a^e (observer)")
+    ax.set_xlabel("t (s)"); ax.set_ylabel("m/s"); ax.legend(); ax.set_title("Fig 6.9 axial inflow and its estimate")
+    fig.tight_layout(); fig.savefig(folder / "fig6_9_ua.png", dpi=110); plt.close(fig)
