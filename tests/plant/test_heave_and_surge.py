@@ -44,3 +44,22 @@ def test_terminal_surge_speed_matches_eq_4_8(vehicle_only):
     u_inf = np.sqrt(2 * X / (RHO * C * area))
     assert p.state.nu[0] == pytest.approx(u_inf, rel=1e-3)
     assert abs(p.state.nu[1]) < 1e-9 and abs(p.state.nu[2]) < 1e-9
+
+
+def test_lagged_added_mass_force_diverges_where_the_exact_one_does_not(vehicle_only):
+    """The approach this plant avoids: apply -Z_wdot * w_dot(previous step) as a force on a dry body.
+    With Z_wdot / m = 3.6 the recursion w_dot_k = (F - Z_wdot w_dot_{k-1}) / m has gain -3.6 and
+    blows up within a few dozen steps at any time step; the exact mass matrix does not."""
+    F = 20.0
+    lagged = Plant(vehicle_only(), thrusters=False, added_mass=False, integrator="euler")
+    wdot = 0.0
+    amplitude = []
+    for _ in range(20):
+        w = [0, 0, F - 115.8 * wdot, 0, 0, 0]       # added-mass force from the last acceleration
+        wdot = lagged.accelerations(wrench=w).nu_dot[2]
+        amplitude.append(abs(wdot))
+        lagged.step(wrench=w)
+    assert amplitude[-1] > 1e6 * amplitude[0]
+    exact = Plant(vehicle_only(), thrusters=False, integrator="euler")
+    exact.step(wrench=[0, 0, F, 0, 0, 0], n=20)
+    assert 0 < exact.state.nu[2] < 20 * 0.001 * F / (32 + 115.8) * 1.0001

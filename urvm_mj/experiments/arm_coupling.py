@@ -35,7 +35,8 @@ def mobile_base(*, mjcf=None, tau=pilots.THESIS, duration=10.0, integrator="rk4"
     plant = Plant(mjcf, thrusters=False, integrator=integrator, timestep=timestep)
     rel = run(plant, duration, tau=tau, record_every=record_every, progress=progress, label="released")
     dev = np.linalg.norm(rel["ee"] - ideal["ee"], axis=1)
-    eta = rel["eta"]
+    eta = rel["eta"].copy()
+    eta[:, 5] = np.unwrap(eta[:, 5])   # heading through +/-pi: report the angle turned
     metrics = {
         "max_abs_x_m": float(np.max(np.abs(eta[:, 0]))),
         "max_abs_y_m": float(np.max(np.abs(eta[:, 1]))),
@@ -81,7 +82,9 @@ def figures_mobile(result, folder, plt):
     ax[0].set_title("Fig 5.4-5.5 coupling wrench on the vehicle (body frame)"); ax[2].set_xlabel("t (s)")
     fig.tight_layout(); fig.savefig(folder / "fig5_4-5_5_coupling.png", dpi=110); plt.close(fig)
     fig, ax = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
-    ax[0].plot(t, c["eta"][:, [0, 1, 5]]); ax[0].legend(["x (m)", "y (m)", "psi (rad)"])
+    eta = c["eta"].copy()
+    eta[:, 5] = np.unwrap(eta[:, 5])
+    ax[0].plot(t, eta[:, [0, 1, 5]]); ax[0].legend(["x (m)", "y (m)", "psi (rad, unwrapped)"])
     ax[1].plot(t, c["nu"][:, [0, 1, 5]]); ax[1].legend(["u (m/s)", "v (m/s)", "r (rad/s)"]); ax[1].set_xlabel("t (s)")
     ax[0].set_title("Fig 5.6 released vehicle")
     fig.tight_layout(); fig.savefig(folder / "fig5_6_vehicle.png", dpi=110); plt.close(fig)
