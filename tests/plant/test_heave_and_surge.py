@@ -8,7 +8,7 @@ where a force from the previous step's acceleration would diverge.
 import numpy as np
 import pytest
 
-from urvm_mj import Plant
+from urvm_mj import Plant, SimulationDiverged
 
 RHO, C = 998.0, 1.07
 
@@ -54,11 +54,12 @@ def test_lagged_added_mass_force_diverges_where_the_exact_one_does_not(vehicle_o
     lagged = Plant(vehicle_only(), thrusters=False, added_mass=False, integrator="euler")
     wdot = 0.0
     amplitude = []
-    for _ in range(20):
-        w = [0, 0, F - 115.8 * wdot, 0, 0, 0]       # added-mass force from the last acceleration
-        wdot = lagged.accelerations(wrench=w).nu_dot[2]
-        amplitude.append(abs(wdot))
-        lagged.step(wrench=w)
+    with pytest.raises(SimulationDiverged, match=r"diverged at t = 0\.0"):
+        for _ in range(100):
+            w = [0, 0, F - 115.8 * wdot, 0, 0, 0]       # added-mass force from the last acceleration
+            wdot = lagged.accelerations(wrench=w).nu_dot[2]
+            amplitude.append(abs(wdot))
+            lagged.step(wrench=w)
     assert amplitude[-1] > 1e6 * amplitude[0]
     exact = Plant(vehicle_only(), thrusters=False, integrator="euler")
     exact.step(wrench=[0, 0, F, 0, 0, 0], n=20)
