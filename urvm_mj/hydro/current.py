@@ -43,6 +43,14 @@ def _smoothstep(x):
     return x * x * (3.0 - 2.0 * x), 6.0 * x * (1.0 - x)
 
 
+def _step_profile(t, start, ramp):
+    """(s, ds/dt) of a unit step at ``start`` with a C1 ramp of ``ramp`` seconds (ideal if 0)."""
+    if ramp == 0.0:
+        return (1.0 if t >= start else 0.0), 0.0
+    s, ds = _smoothstep((t - start) / ramp)
+    return s, ds / ramp
+
+
 @dataclass(frozen=True)
 class Step(Current):
     """Current switching on to ``velocity`` at ``start`` with a C1 ramp of ``ramp`` seconds.
@@ -59,14 +67,8 @@ class Step(Current):
         if not (np.isfinite(self.start) and np.isfinite(self.ramp) and self.ramp >= 0):
             raise ValueError(f"Step: start must be finite and ramp >= 0 s, got start={self.start}, ramp={self.ramp}")
 
-    def _profile(self, t):
-        if self.ramp == 0.0:
-            return (1.0 if t >= self.start else 0.0), 0.0
-        s, ds = _smoothstep((t - self.start) / self.ramp)
-        return s, ds / self.ramp
-
     def __call__(self, t):
-        s, ds = self._profile(t)
+        s, ds = _step_profile(t, self.start, self.ramp)
         v = np.array(self.velocity)
         return s * v, ds * v
 
@@ -89,11 +91,10 @@ class Pulse(Current):
                              f"got duration={self.duration}, ramp={self.ramp}")
 
     def __call__(self, t):
-        on = Step(self.velocity, self.start, self.ramp)
-        off = Step(self.velocity, self.start + self.duration - self.ramp, self.ramp)
-        v1, a1 = on(t)
-        v2, a2 = off(t)
-        return v1 - v2, a1 - a2
+        s1, d1 = _step_profile(t, self.start, self.ramp)
+        s2, d2 = _step_profile(t, self.start + self.duration - self.ramp, self.ramp)
+        v = np.array(self.velocity)
+        return (s1 - s2) * v, (d1 - d2) * v
 
 
 class _Checked(Current):

@@ -125,7 +125,10 @@ class HydroLayer:
         """R (body to world) and the body-frame Jacobian J (6 x nv, [linear; angular])."""
         mujoco.mj_jacBody(m, d, self._jacp, self._jacr, b)
         R = d.xmat[b].reshape(3, 3)
-        return R, np.vstack((R.T @ self._jacp, R.T @ self._jacr))
+        J = np.empty((6, m.nv))
+        np.matmul(R.T, self._jacp, out=J[:3])
+        np.matmul(R.T, self._jacr, out=J[3:])
+        return R, J
 
     def body_bias(self, m, d, b, R, nu):
         """Jdot qvel in body coordinates: the body-frame acceleration at zero qacc."""
@@ -134,15 +137,17 @@ class HydroLayer:
         ang = R.T @ (self._jacr @ d.qvel)
         return np.concatenate((lin, ang))
 
-    def current_body(self, d, R):
-        v_f, a_f = self.current(d.time)
+    def current_body(self, d, R, flow=None):
+        v_f, a_f = self.current(d.time) if flow is None else flow
         return R.T @ v_f, R.T @ a_f
 
-    def body_terms(self, m, d, bh, R, J, with_bias=True):
-        """Per-term velocity-dependent wrenches on body ``bh`` (body frame, at its origin)."""
+    def body_terms(self, m, d, bh, R, J, with_bias=True, flow=None):
+        """Per-term velocity-dependent wrenches on body ``bh`` (body frame, at its origin).
+        ``flow``: the current's world-frame (v_f, a_f) at d.time if already evaluated."""
         nu = J @ d.qvel
-        v_f, a_f = self.current_body(d, R)
-        nu_r = nu - np.concatenate((v_f, np.zeros(3)))
+        v_f, a_f = self.current_body(d, R, flow)
+        nu_r = nu.copy()
+        nu_r[:3] -= v_f
         terms = {}
         if self.added_mass:
             acc = relative_acceleration_bias(nu[3:], v_f, a_f)
@@ -166,9 +171,10 @@ class HydroLayer:
         augment = self.added_mass and not (c.M_aug is not None and np.array_equal(d.M, c.M_aug))
         Madd = np.zeros((m.nv, m.nv)) if augment else None
         qfrc = np.zeros(m.nv)
+        flow = self.current(d.time)
         for bh in self.spec.bodies:
             R, J = self.body_jacobian(m, d, bh.body_id)
-            _, terms = self.body_terms(m, d, bh, R, J)
+            _, terms = self.body_terms(m, d, bh, R, J, flow=flow)
             if terms:
                 qfrc += J.T @ sum(terms.values())
             if augment:
@@ -185,16 +191,15 @@ class HydroLayer:
             if d.nefc:
                 mujoco.mj_projectConstraint(m, d)
             c.M_aug = d.M.copy()
-        self._thruster_stage(m, d, c)
+        self._thruster_stage(m, d, c, flow[0])
 
-    def _thruster_stage(self, m, d, c):
+    def _thruster_stage(self, m, d, c, v_f):
         if not self.spec.thrusters:
             return
         if not self.thrusters:
             c.act_dot[:] = 0.0
             c.thrust[:] = 0.0
             return
-        v_f, _ = self.current(d.time)
         u0 = c.u0
         for k, (s, dr) in enumerate(zip(self._thr_site, self._thr_dir)):
             mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_SITE, s, self._vel6, 0)
