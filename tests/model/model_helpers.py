@@ -43,3 +43,11 @@ def plant_accelerations(plant, state, tau, voltage, wrench, current):
     plant.set_current(lambda t: (v_f, a_f))
     plant.set_state(state)
     return plant.accelerations(tau=tau, voltage=voltage, wrench=wrench)
+
+
+def make_plant(*args, **kwargs):
+    """A Plant on the python backend (the one that takes an arbitrary current function)."""
+    import inspect
+    if "backend" in inspect.signature(urvm_mj.Plant).parameters:
+        kwargs.setdefault("backend", "python")
+    return urvm_mj.Plant(*args, **kwargs)

@@ -14,14 +14,14 @@ from urvm_mj.model import URVM, ArticulatedBodyModel
 from urvm_mj.plant.layer import callbacks
 from urvm_mj.state import quat_to_rotation
 
-from model_helpers import assert_close, plant_accelerations, random_inputs, random_state
+from model_helpers import make_plant, assert_close, plant_accelerations, random_inputs, random_state
 
 REL = 1e-8
 
 
 @pytest.fixture(scope="module")
 def thesis_plant():
-    return urvm_mj.Plant()
+    return make_plant()
 
 
 @pytest.fixture(scope="module")
@@ -57,10 +57,10 @@ def test_I0_beta0_reproduce_nu_dot_with_an_extra_wrench(thesis_plant, thesis_mod
 
 
 def test_dry_matches_mujoco_dry_dynamics():
-    plant = urvm_mj.Plant(added_mass=False, drag=False, buoyancy=False, thrusters=False)
+    plant = make_plant(added_mass=False, drag=False, buoyancy=False, thrusters=False)
     model = ArticulatedBodyModel(URVM.thesis().dry())
     rng = np.random.default_rng(5)
-    for k in range(100):
+    for k in range(200):
         s = random_state(rng, 3, 4)
         tau, _, wrench, _ = random_inputs(rng, 3, 4)
         ref = plant_accelerations(plant, s, tau, None, wrench, (np.zeros(3), np.zeros(3)))
@@ -87,10 +87,10 @@ def _mujoco_link1_interaction(plant):
 
 
 def test_dry_coupling_wrench_matches_mujoco_interaction_force():
-    plant = urvm_mj.Plant(added_mass=False, drag=False, buoyancy=False, thrusters=False)
+    plant = make_plant(added_mass=False, drag=False, buoyancy=False, thrusters=False)
     model = ArticulatedBodyModel(URVM.thesis().dry())
     rng = np.random.default_rng(6)
-    for k in range(50):
+    for k in range(100):
         s = random_state(rng, 3, 4)
         tau, _, wrench, _ = random_inputs(rng, 3, 4)
         plant_accelerations(plant, s, tau, None, wrench, (np.zeros(3), np.zeros(3)))
@@ -100,10 +100,10 @@ def test_dry_coupling_wrench_matches_mujoco_interaction_force():
 
 
 def test_fixed_base_matches_fixed_base_plant():
-    plant = urvm_mj.Plant(fixed_base=True)
+    plant = make_plant(fixed_base=True)
     model = ArticulatedBodyModel(URVM.thesis(), fixed_base=True)
     rng = np.random.default_rng(7)
-    for k in range(60):
+    for k in range(200):
         s = random_state(rng, 3, 4, fixed_base=True)
         tau, volt, _, cur = random_inputs(rng, 3, 4)
         ref = plant_accelerations(plant, s, tau, volt, None, cur)
@@ -155,7 +155,7 @@ def test_thesis_description_has_the_mjcf_frames(thesis_plant, thesis_model):
 
 def test_thesis_description_has_the_mjcf_parameters(thesis_plant):
     """URVM.thesis() written as MJCF parses to the same plant parameters as mjcf/urvm.xml."""
-    other = urvm_mj.Plant(URVM.thesis().to_mjcf())
+    other = make_plant(URVM.thesis().to_mjcf())
     a, b = thesis_plant, other
     assert a.hydro.density == b.hydro.density
     for x, y in zip(a.hydro.bodies, b.hydro.bodies):
@@ -174,3 +174,28 @@ def test_thesis_description_has_the_mjcf_parameters(thesis_plant):
         np.testing.assert_allclose(a.model.body_pos[i], b.model.body_pos[i], atol=1e-15)
         np.testing.assert_allclose(quat_to_rotation(a.model.body_quat[i]), quat_to_rotation(b.model.body_quat[i]),
                                    atol=1e-15)
+
+
+def test_wet_thesis_matches_native_plant_backend():
+    """The same comparison against the native (C plugin) plant backend, when it is built; its
+    currents are Constant/Step/Pulse, so here a constant current (a_f = 0)."""
+    import inspect
+    from urvm_mj.hydro import Constant
+    if "backend" not in inspect.signature(urvm_mj.Plant).parameters:
+        pytest.skip("this Plant has a single backend")
+    from urvm_mj.plant import backends
+    ok, why = backends.native_available()
+    if not ok:
+        pytest.skip(f"native backend not available: {why}")
+    plant = urvm_mj.Plant(backend="native")
+    model = ArticulatedBodyModel(URVM.thesis())
+    rng = np.random.default_rng(10)
+    for k in range(50):
+        s = random_state(rng, 3, 4)
+        tau, volt, wrench, (v_f, _) = random_inputs(rng, 3, 4)
+        plant.set_current(Constant(tuple(v_f)))
+        plant.set_state(s)
+        ref = plant.accelerations(tau=tau, voltage=volt, wrench=wrench)
+        out = model.forward_dynamics(s, tau=tau, voltage=volt, wrench=wrench, current=(v_f, np.zeros(3)))
+        for name in ("nu_dot", "qdd", "omega_dot", "ua_dot"):
+            assert_close(getattr(out, name), getattr(ref, name), REL, f"native state {k} {name}")

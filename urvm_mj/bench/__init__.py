@@ -3,5 +3,6 @@
 Speeds are reported as ratios measured in one run: these machines are shared and noisy."""
 BENCHES = {
     "plant": "urvm_mj.bench.plant",
+    "aba": "urvm_mj.bench.aba",
     "viz": "urvm_mj.bench.viz",
 }

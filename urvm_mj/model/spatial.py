@@ -17,18 +17,6 @@ import numpy as np
 from ..spatial3 import cross, skew
 
 
-def rot_x(angle):
-    """Rotation matrix R_x(angle) (frame rotated about x; columns are the new axes)."""
-    c, s = np.cos(angle), np.sin(angle)
-    return np.array(((1.0, 0.0, 0.0), (0.0, c, -s), (0.0, s, c)))
-
-
-def rot_z(angle):
-    """Rotation matrix R_z(angle)."""
-    c, s = np.cos(angle), np.sin(angle)
-    return np.array(((c, -s, 0.0), (s, c, 0.0), (0.0, 0.0, 1.0)))
-
-
 def motion_transform(E, p, out=None):
     """X = [[E, -E p~], [0, E]] (eq 3.1 in Fossen order). ``out``: a 6x6 array to fill."""
     X = np.zeros((6, 6)) if out is None else out
@@ -53,6 +41,18 @@ def cross_motion(v, m):
     """v x m for spatial motion vectors (Fossen order): the velocity-product acceleration."""
     w = v[3:]
     return np.concatenate((cross(w, m[:3]) + cross(v[:3], m[3:]), cross(w, m[3:])))
+
+
+def rigid_bias(I, v):
+    """-v x* (I v): the velocity-product (Coriolis/centripetal) term of a rigid body's bias force,
+    thesis beta_i of eq 5.4/5.9 with the sign of READING-NOTES #2, at the frame origin. Plain
+    float arithmetic: this runs once per body per ABA call."""
+    p = (I @ v).tolist()
+    a, b, c, w0, w1, w2 = v.tolist()
+    return np.array((w2 * p[1] - w1 * p[2], w0 * p[2] - w2 * p[0], w1 * p[0] - w0 * p[1],
+                     c * p[1] - b * p[2] + w2 * p[4] - w1 * p[5],
+                     a * p[2] - c * p[0] + w0 * p[5] - w2 * p[3],
+                     b * p[0] - a * p[1] + w1 * p[3] - w0 * p[4]))
 
 
 def crf(v):
