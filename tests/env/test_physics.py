@@ -1,15 +1,17 @@
 """URVMPhysics: an episode through the environment is bit-identical to the same inputs stepped
 through the Plant directly, so the hydrodynamics and thrusters act at every physics substep."""
+import mujoco
 import numpy as np
 import pytest
 from dm_control.rl import control
 
 import urvm_mj
 from urvm_mj import env
-from urvm_mj.experiments.pilot import THESIS
+from urvm_mj.experiments.pilot import SinusoidTorque
 from urvm_mj.hydro import Constant
 
 N_STEPS = 8   # control steps of 10 ms
+BACKENDS = ["python"] + (["native"] if urvm_mj.plant.backends.native_available()[0] else [])
 
 
 def _actions(spec, seed, n=N_STEPS):
@@ -22,9 +24,13 @@ def _plant_vector(plant):
     return np.concatenate(([d.time], d.qpos, d.qvel, d.act))
 
 
-def test_station_keeping_episode_equals_plant_stepped_directly():
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_station_keeping_episode_equals_plant_stepped_directly(backend):
     current = (0.2, -0.1, 0.0)
-    e = env.load("station_keeping", task_kwargs={"random": 1, "current": current})
+    pilot = SinusoidTorque(amplitude=(2.5, 1.0, 0.5), frequency=(3.0, 2.0, 1.0))  # varies within a step
+    e = env.load("station_keeping", task_kwargs={"random": 1, "current": current, "pilot": pilot,
+                                                 "plant": urvm_mj.Plant(backend=backend)})
+    assert e.physics.plant.backend == backend
     n_sub = int(round(e.control_timestep() / e.physics.timestep()))
     assert n_sub == 10 and e.physics.timestep() == 0.001
     actions = _actions(e.action_spec(), 7)
@@ -37,11 +43,11 @@ def test_station_keeping_episode_equals_plant_stepped_directly():
         env_states.append(_plant_vector(e.physics.plant))
         obs.append(ts.observation)
 
-    p = urvm_mj.Plant(current=Constant(current))
+    p = urvm_mj.Plant(current=Constant(current), backend=backend)
     ref = [_plant_vector(p)]
     for a in actions:
         for _ in range(n_sub):
-            p.step(tau=THESIS(p.time), voltage=a)   # the pilot's torque at every substep
+            p.step(tau=pilot(p.time), voltage=a)   # the pilot's torque at every substep
         ref.append(_plant_vector(p))
         s = p.state
         o = obs[len(ref) - 1]
@@ -53,13 +59,14 @@ def test_station_keeping_episode_equals_plant_stepped_directly():
     assert np.any(ref[-1] != ref[0])   # something moved (the comparison is not vacuous)
 
 
-def test_reach_episode_equals_plant_stepped_directly_with_euler():
-    e = env.load("reach", task_kwargs={"random": 3, "integrator": "euler"})
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_reach_episode_equals_plant_stepped_directly_with_euler(backend):
+    e = env.load("reach", task_kwargs={"random": 3, "plant": urvm_mj.Plant(integrator="euler", backend=backend)})
     actions = _actions(e.action_spec(), 11)
     e.reset()
     for a in actions:
         e.step(a)
-    p = urvm_mj.Plant(integrator="euler")
+    p = urvm_mj.Plant(integrator="euler", backend=backend)
     for a in actions:
         for _ in range(10):
             p.step(tau=a[:3], voltage=a[3:])
@@ -85,7 +92,6 @@ def test_end_effector_is_current_after_step():
     ph = env.URVMPhysics()
     ph.set_inputs(tau=[2.5, 0, 0])
     ph.step(50)
-    import mujoco
     d = mujoco.MjData(ph.plant.model)
     d.qpos[:] = ph.data.qpos
     mujoco.mj_kinematics(ph.plant.model, d)

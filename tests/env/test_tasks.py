@@ -72,7 +72,8 @@ def test_action_specs_are_the_documented_bounds():
     np.testing.assert_array_equal(r.minimum, -r.maximum)
 
 
-@pytest.mark.parametrize("task", ["station_keeping", "reach"])
+@pytest.mark.parametrize("task", ["station_keeping", "reach",
+                                  pytest.param("station_keeping_wrench", marks=needs_control)])
 def test_bad_actions_raise_before_any_physics(task):
     e = env.load(task, task_kwargs={"random": 0})
     e.reset()
@@ -108,7 +109,9 @@ def _same(a, b):
 
 
 @pytest.mark.parametrize("task,kw", [("station_keeping", {"pilot": "random", "random_current": 0.5}),
-                                     ("reach", {"random_current": 0.3})])
+                                     ("reach", {"random_current": 0.3}),
+                                     pytest.param("station_keeping_wrench", {"pilot": "random"},
+                                                  marks=needs_control)])
 def test_same_seed_bit_identical_other_seed_differs(task, kw):
     a, b, c = _episode(task, 5, **kw), _episode(task, 5, **kw), _episode(task, 6, **kw)
     assert _same(a, b)
@@ -158,7 +161,8 @@ def test_reach_target_is_reachable_and_reward_in_range():
         ts = e.reset()
         o = ts.observation
         assert np.linalg.norm(o["target"] - o["end_effector"]) >= 0.1
-        assert np.linalg.norm(o["target"] - e.physics.data.xpos[e.physics.model.name2id("link1", "body")]) <= 3 * 0.298 + 1e-9
+        joint1 = e.physics.named.data.xpos["link1"]
+        assert np.linalg.norm(o["target"] - joint1) <= 3 * 0.298 + 1e-9   # within the arm's reach
         np.testing.assert_allclose(o["to_target"], o["target"] - o["end_effector"], atol=1e-12)  # R = I at start
         ts = e.step(np.zeros(7))
         assert 0.0 <= ts.reward <= 1.0

@@ -5,6 +5,7 @@ import pytest
 
 import urvm_mj
 from urvm_mj import env
+from urvm_mj.env import baselines
 from urvm_mj.experiments.pilot import THESIS
 
 control = pytest.importorskip("urvm_mj.control")
@@ -58,8 +59,8 @@ def test_corners_of_the_action_box_are_delivered():
 @pytest.mark.slow
 def test_smc_baseline_holds_station_and_zero_action_does_not():
     kw = {"time_limit": 1.0}
-    smc = env.baselines.average_return("smc", episodes=1, environment_kwargs=kw)
-    zero = env.baselines.average_return("zero", episodes=1, environment_kwargs=kw)
+    smc = baselines.average_return("smc", episodes=1, environment_kwargs=kw)
+    zero = baselines.average_return("zero", episodes=1, environment_kwargs=kw)
     assert smc["steps_per_episode"] == zero["steps_per_episode"] == 100
     assert smc["mean_reward_per_step"] > 0.99
     assert zero["mean_reward_per_step"] < 0.5

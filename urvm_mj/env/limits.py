@@ -63,20 +63,28 @@ def steady_thrust(params, rho, voltage):
     return float(thrust)
 
 
-def wrench_bounds(thruster_map, max_thrust, axes=(0, 1, 5)):
+def wrench_bounds(thruster_map, max_thrust, axes=(0, 1, 5), allocate=None):
     """Half-widths b of the largest box of body wrenches on ``axes`` (default X, Y, N), scaled
-    like each axis' own capability, whose every point is delivered by the pseudo-inverse
-    allocation T = pinv(Lambda_axes) w with |T_j| <= max_thrust_j.
+    like each axis' own capability, whose every point the allocation delivers with
+    |T_j| <= max_thrust_j.
 
-    Axis i alone reaches c_i = min_j max_thrust_j / |P_ji| (P = pinv); the box b = s c is feasible
-    iff max_j sum_i |P_ji| b_i / max_thrust_j <= 1, which fixes s. For the thesis layout this is
-    X, Y: +/-T_max and N: +/-T_max / 3.2 (half of what one axis alone could reach).
+    allocate: the linear allocation in use, a callable 6-wrench -> thrusts (e.g. the driver's
+    ``allocate``); None = the pseudo-inverse of ``thruster_map``. With P its matrix on ``axes``
+    (h x k), axis i alone reaches c_i = min_j max_thrust_j / |P_ji|; the box b = s c is feasible
+    iff max_j sum_i |P_ji| b_i / max_thrust_j <= 1, which fixes s. For the thesis layout:
+    pseudo-inverse X, Y +/-T_max, N +/-T_max / 3.2; the thesis' even split X, Y +/-T_max,
+    N +/-0.3 T_max.
     """
-    L = np.asarray(thruster_map, dtype=float)[list(axes)]
-    tmax = np.broadcast_to(np.asarray(max_thrust, dtype=float), (L.shape[1],))
+    L = np.asarray(thruster_map, dtype=float)
+    h = L.shape[1]
+    tmax = np.broadcast_to(np.asarray(max_thrust, dtype=float), (h,))
     if np.any(tmax <= 0) or not np.all(np.isfinite(tmax)):
         raise ValueError(f"wrench_bounds: max_thrust must be positive and finite, got {tmax.tolist()}")
-    P = np.abs(np.linalg.pinv(L))                              # h x k
+    if allocate is None:
+        P = np.linalg.pinv(L[list(axes)])                     # h x k
+    else:
+        P = np.column_stack([np.asarray(allocate(np.eye(6)[i]), dtype=float).reshape(h) for i in axes])
+    P = np.abs(P)
     with np.errstate(divide="ignore"):
         c = np.min(np.where(P > 0, tmax[:, None] / P, np.inf), axis=0)
     if not np.all(np.isfinite(c)):

@@ -1,0 +1,46 @@
+"""dm_control-style environments for the URVM (``dm_env.Environment``: Physics + Task +
+``control.Environment``), with the hydrodynamics and thrusters acting at every physics substep.
+
+    from urvm_mj import env
+    e = env.load("station_keeping", task_kwargs={"random": 0})
+    ts = e.reset()
+    while not ts.last():
+        ts = e.step(np.zeros(e.action_spec().shape))
+
+Timesteps: physics 1 ms (the Plant's, RK4 by default: ``task_kwargs={"integrator": "euler"}``
+is ~4x cheaper and first-order), control 10 ms (``CONTROL_TIMESTEP``; override with
+``environment_kwargs={"control_timestep": ...}``). Episode lengths: ``DEFAULT_TIME_LIMIT``.
+"""
+import os
+
+if "MUJOCO_GL" not in os.environ and not os.environ.get("DISPLAY"):
+    os.environ["MUJOCO_GL"] = "egl"   # headless: render offscreen instead of failing on GLFW
+
+from .limits import TORQUE_LIMIT, VOLTAGE_LIMIT, steady_thrust, wrench_bounds  # noqa: E402
+from .physics import URVMPhysics  # noqa: E402
+from .tasks import (CONTROL_TIMESTEP, DEFAULT_TIME_LIMIT, Reach, StationKeeping,  # noqa: E402
+                    StationKeepingWrench, measurements, reach, station_keeping,
+                    station_keeping_wrench)
+
+_FACTORIES = {
+    "station_keeping": station_keeping,
+    "station_keeping_wrench": station_keeping_wrench,
+    "reach": reach,
+}
+TASKS = tuple(_FACTORIES)
+
+
+def load(task_name, *, task_kwargs=None, environment_kwargs=None):
+    """A ``dm_control.rl.control.Environment`` for ``task_name`` (one of ``TASKS``), like
+    ``dm_control.suite.load``. task_kwargs go to the task factory (``random`` seed, ``pilot``,
+    ``current``, ``random_current``, ``plant``, ``integrator``, ...); environment_kwargs to
+    ``control.Environment`` (``time_limit``, ``control_timestep``, ``n_sub_steps``,
+    ``flat_observation``)."""
+    if task_name not in _FACTORIES:
+        raise ValueError(f"unknown task {task_name!r}; available: {', '.join(TASKS)}")
+    return _FACTORIES[task_name](**(task_kwargs or {}), environment_kwargs=environment_kwargs)
+
+
+__all__ = ["TASKS", "load", "URVMPhysics", "StationKeeping", "StationKeepingWrench", "Reach",
+           "station_keeping", "station_keeping_wrench", "reach", "measurements", "CONTROL_TIMESTEP",
+           "DEFAULT_TIME_LIMIT", "VOLTAGE_LIMIT", "TORQUE_LIMIT", "steady_thrust", "wrench_bounds"]
