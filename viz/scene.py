@@ -20,6 +20,7 @@ HIDDEN_GROUP = 3        # MuJoCo's viewers hide geom groups >= 3 by default; so 
 
 _FREE = int(mujoco.mjtJoint.mjJNT_FREE)
 _SOLID = rr.components.FillMode.Solid
+_WIRE = rr.components.FillMode.MajorWireframe
 
 
 def part(name):
@@ -40,6 +41,7 @@ class Poses:
     body_quat: np.ndarray      # T x nbody x 4, xyzw
     thruster_pos: np.ndarray   # T x h x 3
     thruster_axis: np.ndarray  # T x h x 3 (unit, world frame)
+    end_effector: np.ndarray   # T x 3 (the "end_effector" site; empty if the model has none)
 
 
 def _name(m, objtype, i, fallback):
@@ -53,26 +55,28 @@ def _rgba(m, g):
     return np.round(255 * np.clip(rgba, 0, 1)).astype(np.uint8)
 
 
-def geom_archetype(m, g):
+def geom_archetype(m, g, ghost=False):
     """The Rerun archetype drawing geom ``g`` in its own frame, or None (planes without extent,
-    height fields, SDFs: nothing to draw from the model alone)."""
+    height fields, SDFs: nothing to draw from the model alone). ``ghost``: wireframe, for a
+    second robot drawn over the first (comparisons)."""
     t = m.geom_type[g]
     size = m.geom_size[g]
     c = [_rgba(m, g)]
+    fill = _WIRE if ghost else _SOLID
     G = mujoco.mjtGeom
     if t == G.mjGEOM_BOX:
-        return rr.Boxes3D(half_sizes=[size], colors=c, fill_mode=_SOLID)
+        return rr.Boxes3D(half_sizes=[size], colors=c, fill_mode=fill)
     if t == G.mjGEOM_CYLINDER:      # MuJoCo: radius, half-length along z; Rerun: centred, full length
-        return rr.Cylinders3D(lengths=[2 * size[1]], radii=[size[0]], colors=c, fill_mode=_SOLID)
+        return rr.Cylinders3D(lengths=[2 * size[1]], radii=[size[0]], colors=c, fill_mode=fill)
     if t == G.mjGEOM_CAPSULE:       # Rerun's capsule runs from the origin along +z
         return rr.Capsules3D(lengths=[2 * size[1]], radii=[size[0]], translations=[[0, 0, -size[1]]],
-                             colors=c, fill_mode=_SOLID)
+                             colors=c, fill_mode=fill)
     if t == G.mjGEOM_SPHERE:
-        return rr.Ellipsoids3D(half_sizes=[[size[0]] * 3], colors=c, fill_mode=_SOLID)
+        return rr.Ellipsoids3D(half_sizes=[[size[0]] * 3], colors=c, fill_mode=fill)
     if t == G.mjGEOM_ELLIPSOID:
-        return rr.Ellipsoids3D(half_sizes=[size], colors=c, fill_mode=_SOLID)
+        return rr.Ellipsoids3D(half_sizes=[size], colors=c, fill_mode=fill)
     if t == G.mjGEOM_PLANE and size[0] > 0 and size[1] > 0:
-        return rr.Boxes3D(half_sizes=[[size[0], size[1], 0.0]], colors=c, fill_mode=_SOLID)
+        return rr.Boxes3D(half_sizes=[[size[0], size[1], 0.0]], colors=c, fill_mode=fill)
     if t == G.mjGEOM_MESH:
         k = m.geom_dataid[g]
         va, vn = m.mesh_vertadr[k], m.mesh_vertnum[k]
@@ -82,21 +86,27 @@ def geom_archetype(m, g):
     return None
 
 
-def _thrusters(m):
-    """(names, site ids, unit thrust directions in the site frame) of the model's thrusters: the
-    urvm annotations when they parse, else every actuator with a site transmission."""
+def _annotations(m):
+    """The model's urvm annotations, or None for a model without them (still drawn)."""
+    from ..plant.annotations import parse
     try:
-        from ..plant.annotations import parse
-        spec = parse(m)
+        return parse(m)
+    except ValueError:
+        return None
+
+
+def _thrusters(m, spec):
+    """(names, site ids, unit thrust directions in the site frame) of the model's thrusters: the
+    annotated ones, else every actuator with a site transmission."""
+    if spec is not None:
         return ([t.name for t in spec.thrusters], np.array([t.site_id for t in spec.thrusters], dtype=int),
                 np.array([t.direction for t in spec.thrusters]).reshape(-1, 3))
-    except Exception:  # a model without urvm annotations still gets its site actuators drawn
-        ids = [a for a in range(m.nu) if m.actuator_trntype[a] == int(mujoco.mjtTrn.mjTRN_SITE)]
-        gear = np.array([m.actuator_gear[a, :3] for a in ids]).reshape(-1, 3)
-        norm = np.linalg.norm(gear, axis=1, keepdims=True)
-        return ([_name(m, mujoco.mjtObj.mjOBJ_ACTUATOR, a, "actuator") for a in ids],
-                np.array([m.actuator_trnid[a, 0] for a in ids], dtype=int),
-                np.divide(gear, norm, out=np.tile([1.0, 0, 0], (len(ids), 1)), where=norm > 0))
+    ids = [a for a in range(m.nu) if m.actuator_trntype[a] == int(mujoco.mjtTrn.mjTRN_SITE)]
+    gear = np.array([m.actuator_gear[a, :3] for a in ids]).reshape(-1, 3)
+    norm = np.linalg.norm(gear, axis=1, keepdims=True)
+    return ([_name(m, mujoco.mjtObj.mjOBJ_ACTUATOR, a, "actuator") for a in ids],
+            np.array([m.actuator_trnid[a, 0] for a in ids], dtype=int),
+            np.divide(gear, norm, out=np.tile([1.0, 0, 0], (len(ids), 1)), where=norm > 0))
 
 
 class Scene:
@@ -112,23 +122,28 @@ class Scene:
                 continue
             self.geoms.setdefault(int(m.geom_bodyid[g]), []).append((_name(m, mujoco.mjtObj.mjOBJ_GEOM, g, "geom"), g))
         self.moving = [b for b in sorted(self.geoms) if b != 0]
-        self.thruster_names, self._thr_site, self._thr_dir = _thrusters(m)
+        spec = _annotations(m)
+        self.thruster_names, self._thr_site, self._thr_dir = _thrusters(m, spec)
         free = [j for j in range(m.njnt) if m.jnt_type[j] == _FREE]
-        self.vehicle_body = int(m.jnt_bodyid[free[0]]) if free else (1 if m.nbody > 1 else 0)
+        if spec is not None:
+            self.vehicle_body = spec.vehicle_body_id
+        else:
+            self.vehicle_body = int(m.jnt_bodyid[free[0]]) if free else (1 if m.nbody > 1 else 0)
         self.joint_names = [_name(m, mujoco.mjtObj.mjOBJ_JOINT, j, "joint") for j in range(m.njnt)
                             if m.jnt_type[j] != _FREE]
         self._free_qpos = int(m.jnt_qposadr[free[0]]) if free else None
+        self.ee_site = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, "end_effector")
 
     # -- static -----------------------------------------------------------------------------
     def body_path(self, root, b):
         return f"{root}/{part(self.body_names[b])}"
 
-    def log_static(self, rec, root):
+    def log_static(self, rec, root, ghost=False):
         """Every geom once, static, in its body's frame (pose relative to the body)."""
         m = self.model
         for b, geoms in self.geoms.items():
             for name, g in geoms:
-                arch = geom_archetype(m, g)
+                arch = geom_archetype(m, g, ghost)
                 if arch is None:
                     continue
                 path = f"{self.body_path(root, b)}/{part(name)}"
@@ -160,16 +175,19 @@ class Scene:
         h = len(self._thr_site)
         bp = np.empty((T, m.nbody, 3)); bq = np.empty((T, m.nbody, 4))
         tp = np.empty((T, h, 3)); ta = np.empty((T, h, 3))
+        ee = np.empty((T, 3)) if self.ee_site >= 0 else np.empty((0, 3))
         for k in range(T):
             d.qpos[:] = qpos[k]
             mujoco.mj_kinematics(m, d)
             bp[k] = d.xpos
             bq[k] = d.xquat
+            if self.ee_site >= 0:
+                ee[k] = d.site_xpos[self.ee_site]
             if h:
                 tp[k] = d.site_xpos[self._thr_site]
                 R = d.site_xmat[self._thr_site].reshape(h, 3, 3)
                 ta[k] = np.einsum("hij,hj->hi", R, self._thr_dir)
-        return Poses(bp, wxyz_to_xyzw(bq), tp, ta)
+        return Poses(bp, wxyz_to_xyzw(bq), tp, ta, ee)
 
     def log_poses(self, rec, root, index, poses):
         """The whole world transform of every moving body at each sample of ``index``."""

@@ -1,5 +1,6 @@
 """Small inputs for the viz tests: short runs built directly (not the 10 s experiments)."""
 import numpy as np
+import pyarrow as pa
 import pytest
 import rerun as rr
 
@@ -58,11 +59,15 @@ class Recording:
         for ch in self.chunks.get(entity, []):
             if ch.is_static:
                 continue
-            d = ch.to_record_batch().to_pydict()
-            if component not in d:
+            rb = ch.to_record_batch()
+            if component not in rb.schema.names:
                 continue
-            ts += [x.total_seconds() if hasattr(x, "total_seconds") else x for x in d[timeline]]
-            vs += d[component]
+            idx = rb.column(timeline)
+            if pa.types.is_duration(idx.type):   # exact nanoseconds (timedelta would round to us)
+                ts += [x * 1e-9 for x in idx.cast(pa.int64()).to_pylist()]
+            else:
+                ts += idx.to_pylist()
+            vs += rb.column(component).to_pylist()
         order = np.argsort(ts, kind="stable")
         return np.asarray(ts)[order], [vs[i] for i in order]
 
