@@ -15,10 +15,13 @@ def test_fixed_base_only_joint_one_moves_and_the_tip_stays_on_its_circle():
     radius = np.linalg.norm(c["ee"] - j1, axis=1)
     np.testing.assert_allclose(radius, 3 * 0.298, atol=1e-9)
     assert np.max(np.abs(c["ee"][:, 2])) < 1e-9
-    assert c["q"][-1, 0] > 3.0          # the arm went a long way round
-    # after t = 2 s the torque drops to 0.01 N m and drag slows the arm: qd1 falls
-    i2 = np.searchsorted(c["t"], 2.0)
-    assert c["qd"][-1, 0] < c["qd"][i2, 0]
+    # By t = 2 s the straight arm spins at its drag-limited speed: 2.5 N m = int_0^L 1/2 rho C 2r
+    # (w l)^2 l dl = 1/2 rho C 2r w^2 L^4 / 4 with L = 0.894 m (strip drag, eq 4.11, exact here).
+    i2 = int(np.argmin(np.abs(c["t"] - 1.99)))   # the last sample before the torque drops
+    w_term = np.sqrt(2.5 / (0.5 * 998 * 1.1 * 2 * 0.0327 * 0.894 ** 4 / 4))
+    assert c["qd"][i2, 0] == pytest.approx(w_term, rel=1e-3)
+    # then the torque drops to 0.01 N m and drag slows the arm
+    assert c["qd"][-1, 0] < 0.5 * c["qd"][i2, 0]
 
 
 @pytest.mark.slow
@@ -32,5 +35,8 @@ def test_released_vehicle_moves_only_in_the_horizontal_plane():
     assert np.max(np.abs(eta[:, 5])) > 1e-1
     dev = np.linalg.norm(rel["ee"] - ideal["ee"], axis=1)
     assert dev[0] < 1e-12 and dev.max() > 0.05   # the end-effector path departs from the ideal one
-    # coupling: reaction to joint 1's 2.5 N m is a yaw moment on the vehicle of about -2.5 N m at t = 0
-    assert rel["coupling_wrench"][0, 5] == pytest.approx(-2.5, rel=0.1)
+    # coupling at rest (t = 0): the mount at p01 = (0.298, 0, 0) passes a force f and, about the hinge
+    # axis, only the motor's reaction -2.5 N m, so N = -2.5 + (p01 x f)_z = -2.5 + 0.298 f_y
+    X, Y, Z, K, M, N = rel["coupling_wrench"][0]
+    assert N == pytest.approx(-2.5 + 0.298 * Y, abs=1e-9)
+    assert Y < -0.5          # the arm is pushed sideways as it starts to turn: the vehicle is pushed back
