@@ -8,3 +8,7 @@ from .thruster_step import simulate as thruster_step
 
 __all__ = ["fixed_base", "mobile_base", "thruster_step", "run_experiment", "EXPERIMENTS", "names",
            "ExperimentResult", "PiecewiseTorque", "SinusoidTorque", "THESIS_TORQUES"]
+from .thruster_control import simulate as thruster_control
+from .station_keeping import simulate as station_keeping
+from .comparative import simulate as comparative
+__all__ += ["thruster_control", "station_keeping", "comparative"]

@@ -110,14 +110,16 @@ def control_metrics(ctrl, free, ideal, dofs):
     for d in dofs:
         col = DOF_COLUMNS[d]
         m[f"max_abs_coupling_{d}"] = float(np.max(np.abs(ctrl["coupling_wrench"][:, col])))
-        m[f"max_abs_coupling_plus_thrust_{d}"] = float(np.max(np.abs(residual[:, col])))
+        m[f"max_abs_coupling_plus_thrust_{d}"] = float(np.max(np.abs(residual[:, col])))   # at t = 0: thrust starts at 0
+        m[f"rms_coupling_plus_thrust_{d}"] = float(np.sqrt(np.mean(residual[:, col] ** 2)))
     return m
 
 
 def simulate(tau=pilots.THESIS, current=None, duration=10.0, *, mjcf=None, gains=None, dofs=("x", "y", "psi"),
              model="aba", period=0.001, allocation="even", voltage_limit=None, thrust_limit=None,
              current_known=True, estimate_scale=1.6, desc=None, cases=("fixed", "released", "controlled"),
-             integrator="rk4", timestep=0.001, record_every=10, progress=True):
+             inertia="gains", integrator="rk4", timestep=0.001, record_every=10,
+             progress=True):
     """The pilot's torque profile ``tau(t)`` (N m per joint), the ``current`` (None, a world 3-vector,
     a ``urvm_mj.hydro`` Current or fn(t) -> (v_f, a_f)) and the ``duration`` (s) define the scenario.
 
@@ -139,30 +141,29 @@ def simulate(tau=pilots.THESIS, current=None, duration=10.0, *, mjcf=None, gains
     if "controlled" in cases:
         plant = Plant(mjcf, **kw)
         keeper = StationKeeper(desc, gains=gains, dofs=dofs, model=model, period=period, allocation=allocation,
-                               voltage_limit=voltage_limit, thrust_limit=thrust_limit)
+                               voltage_limit=voltage_limit, thrust_limit=thrust_limit, inertia=inertia)
         out["controlled"] = run_case(plant, duration, tau, keeper=keeper, current_known=current_known,
                                      record_every=record_every, progress=progress, label="controlled")
     ideal = out.get("fixed")
     if ideal is not None:
         for c in out.values():
             c["ee_ideal"] = ideal["ee"]
-    metrics = {"duration_s": duration, "controller_period_s": period, "model": model, "allocation": allocation}
+    metrics = {"duration_s": duration, "controller_period_s": period, "model": model, "allocation": allocation, "inertia": inertia}
     if "controlled" in out:
         metrics.update(control_metrics(out["controlled"], out.get("released"), ideal, dofs))
     elif "released" in out:
         for d in dofs:
             metrics[f"max_abs_error_{d}_released"] = float(np.max(np.abs(out["released"]["error_body"][:, DOF_COLUMNS[d]])))
     info = {"dofs": list(dofs), "model": model, "gains": repr(gains)}
-    any_plant = Plant(mjcf, timestep=timestep)
-    return ExperimentResult(NAME, out, metrics, model=any_plant.model,
+    free = plant if keeper is not None else Plant(mjcf, timestep=timestep)   # a free vehicle, for replay
+    return ExperimentResult(NAME, out, metrics, model=free.model,
                             ideal_case="fixed" if "fixed" in out else None, info=info)
 
 
 # -- figures ---------------------------------------------------------------------------------
-def _save(fig, folder, name):
+def _save(fig, folder, name, plt):
     fig.tight_layout()
     fig.savefig(folder / name, dpi=110)
-    import matplotlib.pyplot as plt
     plt.close(fig)
 
 
@@ -176,7 +177,7 @@ def figures(result, folder, plt):
             ax.plot(cases[n]["ee"][:, 0], cases[n]["ee"][:, 1], "--" if n == "controlled" else "-", label=lab)
     ax.set_xlabel("X (m)"); ax.set_ylabel("Y (m)"); ax.axis("equal"); ax.invert_yaxis(); ax.legend(fontsize=8)
     ax.set_title("Fig 6.12 end-effector path on the X-Y plane")
-    _save(fig, folder, "fig6_12_ee_path.png")
+    _save(fig, folder, "fig6_12_ee_path.png", plt)
     if "controlled" not in cases:
         return
     c = cases["controlled"]
@@ -189,7 +190,7 @@ def figures(result, folder, plt):
                 a.plot(cases[n]["t"], cases[n]["error_body"][:, DOF_COLUMNS[d]], label=f"{d} ({units[d]})")
             a.set_title(f"Fig 6.13 vehicle error in the body frame, {n}"); a.legend(fontsize=8)
     ax[1].set_xlabel("t (s)")
-    _save(fig, folder, "fig6_13_vehicle_error.png")
+    _save(fig, folder, "fig6_13_vehicle_error.png", plt)
     fig, ax = plt.subplots(len(dofs), 1, figsize=(7, 2.4 * len(dofs)), sharex=True)
     for j, (a, d) in enumerate(zip(np.atleast_1d(ax), dofs)):
         a.plot(t, c["s"][:, j], label="s")
@@ -197,7 +198,7 @@ def figures(result, folder, plt):
         a.plot(t, -c["phi"][:, j], "k--", lw=0.8)
         a.set_ylabel(f"s_{d}"); a.legend(fontsize=8)
     np.atleast_1d(ax)[0].set_title("Fig 6.14 sliding variables and boundary layers"); np.atleast_1d(ax)[-1].set_xlabel("t (s)")
-    _save(fig, folder, "fig6_14_s_phi.png")
+    _save(fig, folder, "fig6_14_s_phi.png", plt)
     fig, ax = plt.subplots(len(dofs), 1, figsize=(7, 2.4 * len(dofs)), sharex=True)
     for a, d in zip(np.atleast_1d(ax), dofs):
         col = DOF_COLUMNS[d]
@@ -205,22 +206,22 @@ def figures(result, folder, plt):
         a.plot(t, c["wrench_delivered"][:, col], "--", label="delivered (thrusters)")
         a.set_ylabel(("X (N)", "Y (N)", "Z (N)", "K (N m)", "M (N m)", "N (N m)")[col]); a.legend(fontsize=8)
     np.atleast_1d(ax)[0].set_title("Fig 6.15 thruster forces and moment at the vehicle CoM"); np.atleast_1d(ax)[-1].set_xlabel("t (s)")
-    _save(fig, folder, "fig6_15_wrench.png")
+    _save(fig, folder, "fig6_15_wrench.png", plt)
     fig, ax = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
     ax[0].plot(t, c["q"]); ax[0].set_ylabel("q (rad)"); ax[0].legend(["q1", "q2", "q3"], fontsize=8)
     ax[1].plot(t, c["qd"]); ax[1].set_ylabel("qd (rad/s)"); ax[1].set_xlabel("t (s)")
     ax[0].set_title("Fig 6.16 manipulator joints (controlled)")
-    _save(fig, folder, "fig6_16_joints.png")
+    _save(fig, folder, "fig6_16_joints.png", plt)
     fig, ax = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
     ax[0].plot(t, c["nu"][:, :3]); ax[0].legend(["u", "v", "w"], fontsize=8); ax[0].set_ylabel("m/s")
     ax[1].plot(t, c["nu"][:, 3:]); ax[1].legend(["p", "q", "r"], fontsize=8); ax[1].set_ylabel("rad/s")
     ax[0].set_title("Fig 6.17 vehicle velocities (controlled)"); ax[1].set_xlabel("t (s)")
-    _save(fig, folder, "fig6_17_velocities.png")
+    _save(fig, folder, "fig6_17_velocities.png", plt)
     fig, ax = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
     ax[0].plot(t, c["ua"]); ax[0].plot(t, c["ua_est"], "--", lw=0.8); ax[0].set_ylabel("u_a (m/s), -- observer")
     ax[1].plot(t, c["omega"]); ax[1].set_ylabel("Omega (rad/s)"); ax[1].set_xlabel("t (s)")
     ax[0].set_title("Fig 6.18 thruster states")
-    _save(fig, folder, "fig6_18_thrusters.png")
+    _save(fig, folder, "fig6_18_thrusters.png", plt)
     for d, figs in (("x", "6_19-6_20"), ("y", "6_21-6_22"), ("psi", "6_23-6_24")):
         if d not in dofs:
             continue
@@ -232,4 +233,4 @@ def figures(result, folder, plt):
         ax[1].plot(t, c["coupling_wrench"][:, col] + c["wrench_delivered"][:, col])
         ax[1].set_ylabel("difference"); ax[1].set_xlabel("t (s)")
         ax[0].set_title(f"Fig {figs.replace('_', '.')} coupling vs compensation, {d}")
-        _save(fig, folder, f"fig{figs}_coupling_{d}.png")
+        _save(fig, folder, f"fig{figs}_coupling_{d}.png", plt)

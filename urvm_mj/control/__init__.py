@@ -1,0 +1,15 @@
+"""Control of the URVM (thesis chapter 6): sliding-mode station keeping with the controller's own
+articulated-body model, thruster allocation, model-based thruster control, the Newton-Euler
+comparator. Controllers see only a ``Measurement`` (``Measurement.from_plant`` is the one place
+that reads a Plant)."""
+from . import allocation
+from .allocation import EvenSplit, PseudoInverse, allocator
+from .measurement import Measurement
+from .newton_euler import NewtonEulerPredictor
+from .smc import DOFS, AxisGains, SMCGains, sliding_acceleration, sliding_mode
+from .station_keeper import ABAPredictor, StationKeeper, ThrusterDriver, pose_error_body
+from .thruster_control import ThrustController, ThrustUnreachable, thrust_inverse, zoh_feedback_gain
+
+__all__ = ["allocation", "EvenSplit", "PseudoInverse", "allocator", "Measurement", "NewtonEulerPredictor",
+           "DOFS", "AxisGains", "SMCGains", "sliding_acceleration", "sliding_mode", "ABAPredictor", "StationKeeper", "ThrusterDriver",
+           "pose_error_body", "ThrustController", "ThrustUnreachable", "thrust_inverse", "zoh_feedback_gain"]

@@ -1,0 +1,141 @@
+"""SISO sliding-mode control of one vehicle degree of freedom (thesis 6.2, eq 6.1-6.39, after Slotine & Li).
+
+For a DOF with body-frame error e (position error R^T (p - p_d) for x, y, z; wrapped Euler-angle
+error for phi, theta, psi) and velocity error e_dot = nu_j - nu_d,j, the model is
+nu_dot_j = f + b u_c (eq 6.11) with f_hat the predicted acceleration at zero control (eq 6.9):
+
+    s     = e_dot + lambda e                                                    (eq 6.12)
+    b_hat = (b_min b_max)^(1/2),   beta = (b_max / b_min)^(1/2)                 (eq 6.15, 6.17)
+    k     = beta (F + eta) + (beta - 1)(|f_hat| + |-a_d + lambda e_dot|)        (eq 6.35)
+    u_c   = b_hat^-1 (-f_hat + a_d - lambda e_dot - k sat(s / Phi))             (eq 6.36-6.39)
+
+Units (READING-NOTES #10). b is an inverse inertia (1/kg, 1/(kg m^2)). ``AxisGains`` stores the
+bounds of the inertia 1/b (kg, kg m^2): the main study's E.4 numbers are written that way
+(b_hat^-1 = sqrt(36 x 44.44) = 40 kg), the comparative study's as b itself
+(1/sqrt(0.0208 x 0.03) = 40 kg); the presets convert, so the same law serves both.
+"""
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+DOFS = ("x", "y", "z", "phi", "theta", "psi")
+ANGULAR = ("phi", "theta", "psi")
+
+
+def dof_index(name):
+    if name not in DOFS:
+        raise ValueError(f"unknown vehicle DOF {name!r}; DOFs are {DOFS}")
+    return DOFS.index(name)
+
+
+@dataclass(frozen=True)
+class AxisGains:
+    """Gains of one SISO controller. inertia_min/max bound 1/b (kg or kg m^2); F, eta in the DOF's
+    acceleration units (m/s^2 or rad/s^2); phi bounds s (m/s or rad/s); lam in 1/s.
+    The model-error bound is F + F_rel |f_hat| (E.4: F = 1 in the main study, 0.6 |f_hat| in the
+    comparative one, |f_hat - 1.6 f_hat|)."""
+    inertia_min: float
+    inertia_max: float
+    lam: float = 3.14
+    eta: float = 0.5
+    phi: float = 0.02
+    F: float = 1.0
+    F_rel: float = 0.0
+
+    def __post_init__(self):
+        for name in ("inertia_min", "inertia_max", "lam", "phi"):
+            v = getattr(self, name)
+            if not (np.isfinite(v) and v > 0):
+                raise ValueError(f"AxisGains.{name} must be a finite number > 0, got {v!r}")
+        for name in ("eta", "F", "F_rel"):
+            v = getattr(self, name)
+            if not (np.isfinite(v) and v >= 0):
+                raise ValueError(f"AxisGains.{name} must be a finite number >= 0, got {v!r}")
+        if self.inertia_max < self.inertia_min:
+            raise ValueError(f"AxisGains: inertia_max {self.inertia_max} < inertia_min {self.inertia_min}")
+
+    @classmethod
+    def from_b(cls, b_min, b_max, **kw):
+        """From bounds on b itself (1/kg, 1/(kg m^2)), as E.4 writes the comparative study's."""
+        return cls(inertia_min=1.0 / b_max, inertia_max=1.0 / b_min, **kw)
+
+    @property
+    def inertia_hat(self):
+        """b_hat^-1 = (m_min m_max)^(1/2) (eq 6.15)."""
+        return float(np.sqrt(self.inertia_min * self.inertia_max))
+
+    @property
+    def beta(self):
+        """Gain margin (b_max / b_min)^(1/2) (eq 6.17)."""
+        return float(np.sqrt(self.inertia_max / self.inertia_min))
+
+
+def sat(x):
+    """sat(s/Phi) (eq 6.36-6.37)."""
+    return float(np.clip(x, -1.0, 1.0))
+
+
+def sliding_acceleration(g: AxisGains, e, e_dot, f_hat, a_d=0.0):
+    """(a_c, s, k): the bracket of eq 6.39, a_c = -f_hat + a_d - lambda e_dot - k sat(s/Phi), i.e. the
+    acceleration the control must add, with s (eq 6.12) and k (eq 6.35)."""
+    s = e_dot + g.lam * e                                                          # eq 6.12
+    F = g.F + g.F_rel * abs(f_hat)
+    k = g.beta * (F + g.eta) + (g.beta - 1.0) * (abs(f_hat) + abs(-a_d + g.lam * e_dot))   # eq 6.35
+    return -f_hat + a_d - g.lam * e_dot - k * sat(s / g.phi), s, k
+
+
+def sliding_mode(g: AxisGains, e, e_dot, f_hat, a_d=0.0):
+    """(u_c, s, k) of eq 6.12, 6.35, 6.39 for one DOF: error e, velocity error e_dot, model
+    acceleration f_hat at zero control, desired acceleration a_d; u_c = b_hat^-1 a_c."""
+    a_c, s, k = sliding_acceleration(g, e, e_dot, f_hat, a_d)
+    return g.inertia_hat * a_c, s, k
+
+
+class SMCGains:
+    """Per-DOF AxisGains (a read-only mapping DOF name -> AxisGains)."""
+
+    def __init__(self, axes):
+        axes = dict(axes)
+        for name, g in axes.items():
+            dof_index(name)
+            if not isinstance(g, AxisGains):
+                raise TypeError(f"SMCGains[{name!r}] must be an AxisGains, got {type(g).__name__}")
+        self._axes = axes
+
+    def __getitem__(self, dof):
+        if dof not in self._axes:
+            raise KeyError(f"no sliding-mode gains for DOF {dof!r} (have {sorted(self._axes)}); "
+                           f"add them with gains.with_axis({dof!r}, AxisGains(...))")
+        return self._axes[dof]
+
+    def __contains__(self, dof):
+        return dof in self._axes
+
+    def __iter__(self):
+        return iter(self._axes)
+
+    def __repr__(self):
+        return f"SMCGains({self._axes!r})"
+
+    def with_axis(self, dof, gains):
+        return SMCGains({**self._axes, dof: gains})
+
+    def replace(self, dofs=None, **changes):
+        """A copy with fields changed (e.g. phi=0.01), for all DOFs or for the DOFs named."""
+        names = self._axes if dofs is None else ((dofs,) if isinstance(dofs, str) else dofs)
+        return SMCGains({d: (replace(g, **changes) if d in names else g) for d, g in self._axes.items()})
+
+    @classmethod
+    def thesis(cls):
+        """Appendix E.4, main study (6.4): lambda 3.14, eta 0.5, Phi 0.02, F 1; inertia bounds
+        36-44.44 kg for surge and sway, 1.287-1.5889 kg m^2 for yaw."""
+        lin = AxisGains(36.0, 44.44)
+        return cls({"x": lin, "y": lin, "psi": AxisGains(1.2870, 1.5889)})
+
+    @classmethod
+    def comparative(cls):
+        """Appendix E.4, comparative study (6.5): b bounds 0.0208-0.03 1/kg (surge, sway) and
+        0.5828-0.8392 1/(kg m^2) (yaw), Phi 0.015, F = |f_hat - 1.6 f_hat| = 0.6 |f_hat|."""
+        kw = dict(lam=3.14, eta=0.5, phi=0.015, F=0.0, F_rel=0.6)
+        lin = AxisGains.from_b(0.0208, 0.03, **kw)
+        return cls({"x": lin, "y": lin, "psi": AxisGains.from_b(0.5828, 0.8392, **kw)})
