@@ -1,52 +1,129 @@
-"""Plant speed: steps/s and real-time factor, dry MuJoCo vs the full layer, Euler and RK4."""
+"""Plant speed: steps/s and real-time factor, dry MuJoCo vs the full layer, Euler and RK4.
+
+Rows per integrator, measured interleaved in one run (best of N repeats):
+  python   Plant.step with the Python layer (numpy callbacks)
+  native   Plant.step with the urvm.hydro plugin (Python loop around mj_step)
+  engine   mj_step on the native plant's model, no Python in the loop: the plugin's own cost
+  x dry    ratio to mj_step on the dry model (same MJCF, no fluid, no thrusters), same run
+and the multi-threaded mujoco.rollout throughput of the native model (steps/s over all threads).
+"""
 import time
 
 import mujoco
 import numpy as np
+from mujoco import rollout
 
-from ..plant import Plant
+from ..plant import Plant, backends
 
 
 def add_arguments(p):
     p.add_argument("--steps", type=int, default=2000, help="steps per configuration (default 2000)")
     p.add_argument("--repeats", type=int, default=3, help="best of N repeats (default 3)")
+    p.add_argument("--threads", type=int, default=2, help="rollout threads (default 2)")
+    p.add_argument("--batch", type=int, default=64, help="rollout cases (default 64)")
+    p.add_argument("--closed-loop", type=float, default=0.0, metavar="SECONDS",
+                   help="also time SECONDS of closed-loop station keeping per backend (real-time factor)")
 
 
-def _time(fn, steps, repeats):
-    best = np.inf
+def _interleaved(fns, steps, repeats):
+    best = {k: np.inf for k in fns}
     for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn(steps)
-        best = min(best, time.perf_counter() - t0)
-    return best / steps
+        for k, fn in fns.items():
+            t0 = time.perf_counter()
+            fn(steps)
+            best[k] = min(best[k], time.perf_counter() - t0)
+    return {k: v / steps for k, v in best.items()}
+
+
+def _raw(m, d, volt):
+    def run(n):
+        mujoco.mj_resetData(m, d)
+        d.ctrl[:] = volt
+        for _ in range(n):
+            mujoco.mj_step(m, d)
+    return run
 
 
 def run(args):
-    rows = []
+    rows, rollouts = [], []
+    native_ok, why = backends.native_available()
     for integ in ("euler", "rk4"):
-        plant = Plant(integrator=integ)
         tau = np.array([2.5, 0.0, 0.0])
-        volt = np.full(plant.n_thrusters, 5.0)
+        plants = {"python": Plant(integrator=integ, backend="python")}
+        if native_ok:
+            plants["native"] = Plant(integrator=integ, backend="native")
+        ref = plants["python"]
+        volt = np.zeros(ref.model.nu)
+        volt[ref._thr_act] = 5.0
 
-        def full(n):
-            plant.step(tau=tau, voltage=volt, n=n)
+        fns = {}
+        for name, plant in plants.items():
+            def full(n, plant=plant):
+                plant.reset()
+                plant.step(tau=tau, voltage=volt[plant._thr_act], n=n)
+            fns[name] = full
+        dry_model = mujoco.MjModel.from_xml_path(ref.source)
+        dry_model.opt.integrator = ref.model.opt.integrator
+        dry_model.opt.timestep = ref.timestep
+        fns["dry"] = _raw(dry_model, mujoco.MjData(dry_model), volt)
+        if native_ok:
+            m = plants["native"].model
+            fns["engine"] = _raw(m, mujoco.MjData(m), volt)
+        t = _interleaved(fns, args.steps, args.repeats)
+        dt = ref.timestep
+        for name in ("python", "native", "engine"):
+            if name not in t:
+                continue
+            rows.append({"integrator": integ, "backend": name, "us_per_step": 1e6 * t[name],
+                         "steps_per_s": 1 / t[name], "realtime_factor": dt / t[name],
+                         "dry_us_per_step": 1e6 * t["dry"], "ratio_to_dry": t[name] / t["dry"]})
+        if native_ok:
+            rollouts.append(_rollout(plants["native"].model, volt, args))
+    report = {"timestep_s": 0.001, "rows": rows, "rollout": rollouts}
+    if not native_ok:
+        report["native_unavailable"] = why
+    if args.closed_loop > 0:
+        report["closed_loop"] = _closed_loop(args.closed_loop, native_ok)
+    return report
 
-        dry_model = mujoco.MjModel.from_xml_path(plant.source) if plant.source.endswith(".xml") else None
-        dry_model.opt.integrator = plant.model.opt.integrator
-        dry_data = mujoco.MjData(dry_model)
-        # the dry model's user actuators still call the (global) callbacks, which ignore unknown models
 
-        def dry(n):
-            for _ in range(n):
-                mujoco.mj_step(dry_model, dry_data)
+def _rollout(m, volt, args):
+    d0 = mujoco.MjData(m)
+    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    init = np.empty(mujoco.mj_stateSize(m, spec))
+    mujoco.mj_getState(m, d0, init, spec)
+    init = np.tile(init, (args.batch, 1))
+    ctrl = np.tile(volt, (args.batch, 1, 1))
+    datas = [mujoco.MjData(m) for _ in range(args.threads)]
+    nstep = max(1, args.steps // 4)
+    best = np.inf
+    for _ in range(args.repeats):
+        t0 = time.perf_counter()
+        rollout.rollout(m, datas, init, ctrl, nstep=nstep)
+        best = min(best, time.perf_counter() - t0)
+    integ = "rk4" if m.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4 else "euler"
+    return {"integrator": integ, "threads": args.threads, "cases": args.batch, "steps": nstep,
+            "steps_per_s": args.batch * nstep / best}
 
-        t_full = _time(full, args.steps, args.repeats)
-        t_dry = _time(dry, args.steps, args.repeats)
-        dt = plant.timestep
-        rows.append({"integrator": integ, "backend": "python", "us_per_step": 1e6 * t_full,
-                     "steps_per_s": 1 / t_full, "realtime_factor": dt / t_full,
-                     "dry_us_per_step": 1e6 * t_dry, "ratio_to_dry": t_full / t_dry})
-    return {"timestep_s": 0.001, "rows": rows}
+
+def _closed_loop(seconds, native_ok):
+    from ..experiments.station_keeping import simulate
+    import os
+    out = []
+    for backend in (("native", "python") if native_ok else ("python",)):
+        old = os.environ.get(backends.ENV)
+        os.environ[backends.ENV] = backend
+        try:
+            t0 = time.perf_counter()
+            simulate(duration=seconds, cases=("controlled",), record_every=100, progress=False)
+            wall = time.perf_counter() - t0
+        finally:
+            if old is None:
+                os.environ.pop(backends.ENV, None)
+            else:
+                os.environ[backends.ENV] = old
+        out.append({"backend": backend, "sim_s": seconds, "wall_s": wall, "realtime_factor": seconds / wall})
+    return out
 
 
 def table(report):
@@ -54,5 +131,13 @@ def table(report):
              f"{'dry us/step':>11s} {'x dry':>7s}"]
     for r in report["rows"]:
         lines.append(f"{r['integrator']:10s} {r['backend']:8s} {r['us_per_step']:9.1f} {r['steps_per_s']:9.0f} "
-                     f"{r['realtime_factor']:7.2f} {r['dry_us_per_step']:11.1f} {r['ratio_to_dry']:7.1f}")
+                     f"{r['realtime_factor']:7.2f} {r['dry_us_per_step']:11.1f} {r['ratio_to_dry']:7.2f}")
+    for r in report.get("rollout", []):
+        lines.append(f"rollout {r['integrator']}: {r['cases']} cases x {r['steps']} steps on {r['threads']} threads: "
+                     f"{r['steps_per_s']:.0f} steps/s")
+    for r in report.get("closed_loop", []):
+        lines.append(f"station keeping ({r['backend']}): {r['sim_s']:g} s simulated in {r['wall_s']:.1f} s "
+                     f"wall, real-time factor {r['realtime_factor']:.2f}")
+    if "native_unavailable" in report:
+        lines.append(f"native backend unavailable: {report['native_unavailable']}")
     return "\n".join(lines)

@@ -9,7 +9,8 @@ from ..spatial3 import skew
 from ..state import State, euler_to_quat, quat_to_rotation, rotation_to_euler
 from ..thrusters import thruster_map
 from .annotations import parse
-from .layer import HydroLayer, callbacks
+from . import backends
+from .layer import callbacks
 from .model_io import compile_spec, load_spec, weld_vehicle
 
 INTEGRATORS = {"rk4": mujoco.mjtIntegrator.mjINT_RK4, "euler": mujoco.mjtIntegrator.mjINT_EULER,
@@ -66,7 +67,8 @@ class Plant:
     """
 
     def __init__(self, mjcf=None, *, fixed_base=False, added_mass=True, drag=True, buoyancy=True,
-                 thrusters=True, gravity=True, integrator="rk4", timestep=0.001, current=None):
+                 thrusters=True, gravity=True, integrator="rk4", timestep=0.001, current=None,
+                 backend=None):
         if integrator not in INTEGRATORS:
             raise ValueError(f"integrator must be one of {sorted(INTEGRATORS)}, got {integrator!r}")
         if not (np.isfinite(timestep) and timestep > 0):
@@ -74,6 +76,10 @@ class Plant:
         spec, source = load_spec(mjcf)
         if fixed_base:
             weld_vehicle(spec, source)
+        # backend: "native" (urvm.hydro MuJoCo plugin, default when built) or "python" (layer.py)
+        self.backend = backends.resolve(backend)
+        flags = dict(added_mass=added_mass, drag=drag, buoyancy=buoyancy, thrusters=thrusters)
+        backends.prepare_spec(self.backend, spec, **flags)
         m = compile_spec(spec, source)
         m.opt.timestep = timestep
         m.opt.integrator = INTEGRATORS[integrator]
@@ -86,8 +92,7 @@ class Plant:
         self.hydro = parse(m, source)
         self.model = m
         self.data = mujoco.MjData(m)
-        self.layer = HydroLayer(m, self.hydro, added_mass=added_mass, drag=drag, buoyancy=buoyancy,
-                                thrusters=thrusters)
+        self.layer = backends.make_layer(self.backend, m, self.data, self.hydro, **flags)
         h = self.hydro
         self._free = any(m.jnt_type[j] == int(mujoco.mjtJoint.mjJNT_FREE) for j in range(m.njnt))
         if self._free and (m.jnt_qposadr[0] != 0 or m.jnt_type[0] != int(mujoco.mjtJoint.mjJNT_FREE)):

@@ -1,0 +1,1122 @@
+/* urvm.hydro: the urvm-mj hydrodynamic layer and Healey thrusters as a MuJoCo engine plugin.
+ *
+ * The C twin of urvm_mj/plant/layer.py (the readable reference and the test oracle). Same
+ * annotations (urvm:<body>:<field> custom numerics, see urvm_mj/plant/annotations.py), same laws:
+ *
+ *   passive stage (mj_passive, after M is built and factorised, before anything uses it), for
+ *   every annotated body i with body-frame Jacobian J_i (6 x nv, Fossen order [lin; ang]):
+ *     d->M         += J_i^T M_A,i J_i      exact added mass (thesis eq 4.5), then mj_factorM
+ *     qfrc_passive += J_i^T f_i            f_i = -M_A,i (Jdot_i qvel + relative acc. bias)
+ *                                                + coriolis (eq 4.5) + drag (eq 4.8-4.11)
+ *                                                + buoyancy and Froude-Krylov (eq 4.12-4.13)
+ *     qfrc_passive += J_0^T w_ext          the external body-frame wrench at the vehicle CoM
+ *   actuation stage: Healey's thruster dynamics (eq 5.17-5.26) give act_dot = [Omega_dot, u_a_dot]
+ *     for every thruster actuator (dyntype user, actdim 2, site transmission) and its force = thrust,
+ *     so MuJoCo's own integrator (Euler, RK4, implicit) integrates the thruster states.
+ *
+ * Both sums over bodies are evaluated the way MuJoCo's composite-rigid-body algorithm builds M:
+ * each body's wrench and added-mass inertia are taken to world-frame spatial (com-based)
+ * coordinates, summed up the tree, and projected on the dofs' cdof (see passive()).
+ *
+ * Per-mjData inputs live in plugin_state (so mj_copyData, mj_getState/mj_setState with
+ * mjSTATE_PLUGIN and mujoco.rollout carry them): the external wrench and the current as
+ *   v_f(t) = v0 + sum_k s_k(t) V_k,  a_f(t) = sum_k s_k'(t) V_k
+ * with s_k a C1 smoothstep from start_k over ramp_k seconds (ramp 0: ideal step). Constant,
+ * Step and Pulse currents of urvm_mj.hydro are exactly of this form.
+ *
+ * The configuration (parameters from the model's annotations, validated) and the scratch are per
+ * mjData (plugin_data); there is no global mutable state. A second run of the passive stage on the
+ * same position stage (mj_forwardSkip past mjSTAGE_POS, finite-difference derivatives) is detected
+ * by comparing d->M with what this plugin last wrote, so M_A is never added twice.
+ */
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include <mujoco/mujoco.h>
+
+#define URVM_PLUGIN_NAME "urvm.hydro"
+
+/* plugin_state layout */
+enum {
+  ST_WRENCH = 0,                   /* X Y Z K M N, body frame at the vehicle CoM */
+  ST_V0 = 6,                       /* constant part of the current, world frame */
+  ST_NRAMP = 9,                    /* number of ramps in use */
+  ST_RAMPS = 10,                   /* per ramp: Vx Vy Vz start ramp */
+  RAMP_SIZE = 5,
+  MAX_RAMPS = 8,
+  NSTATE = ST_RAMPS + RAMP_SIZE * MAX_RAMPS
+};
+
+enum { MAX_GAUSS = 64, DEFAULT_GAUSS = 16 };  /* default = urvm_mj.hydro.CYLINDER_GAUSS_POINTS */
+enum { DRAG_NONE = 0, DRAG_BOX = 1, DRAG_CYLINDER = 2 };
+enum { H_K1, H_K2, H_KH, H_K3, H_K4, H_R, H_NGR, H_PITCH, H_AREA, H_CL, H_CD, H_N };
+
+typedef struct {
+  int body;
+  int diag;                 /* M_A is diagonal (the usual case): 6 products instead of 36 */
+  mjtNum MA[36];
+  mjtNum mf;
+  mjtNum cb[3];
+  int drag;
+  mjtNum size[3], area[3], coef[3], rot[9];         /* box */
+  mjtNum center[3], axis[3], half, radius, ccoef;    /* cylinder */
+} UrvmBody;
+
+typedef struct {
+  int act, site, out, ctrl, adr;
+  mjtNum dir[3];
+  mjtNum p[H_N];
+  mjtNum s2p, c2p;          /* sin, cos of twice the pitch */
+} UrvmThruster;
+
+typedef struct {
+  /* configuration, immutable after init */
+  mjtNum rho;
+  int vehicle;
+  int use_am, use_drag, use_buoy, use_thr;
+  int gl_n;                                /* cylinder quadrature points per piece */
+  mjtNum gl_x[MAX_GAUSS], gl_w[MAX_GAUSS];
+  int nbody, nthr;
+  UrvmBody* bodies;
+  UrvmThruster* thr;
+  /* scratch */
+  int nv, nC;
+  int nb;
+  mjtNum *Fc, *Ic, *acc0;   /* per body: spatial force, inertia, bias acceleration (com-based) */
+  mjtNum *M_aug, *thrust;
+  int have_aug;
+  /* optional per-data current function (urvm_set_current_fn), cached per time */
+  void (*cfn)(double t, double* out6);
+  mjtNum ct, cv[6];
+  int cvalid;
+  /* the model this configuration was read from (mujoco.rollout may step one mjData with several
+   * models of the same size, e.g. a set of parameter errors): its address and its numerics */
+  const mjModel* model;
+  mjtNum* numeric;
+  int nnumeric;
+  int nwalk, *mpos;         /* (dof, ancestor) pairs -> index in d->M or -1 */
+} Urvm;
+
+static void gauss_legendre(int n, mjtNum* x, mjtNum* w);
+
+/*------------------------------------- small linear algebra ---------------------------------*/
+
+static inline void cross3(mjtNum r[3], const mjtNum a[3], const mjtNum b[3]) {
+  mjtNum x = a[1]*b[2] - a[2]*b[1], y = a[2]*b[0] - a[0]*b[2], z = a[0]*b[1] - a[1]*b[0];
+  r[0] = x; r[1] = y; r[2] = z;
+}
+
+static inline void mat3T_vec(mjtNum r[3], const mjtNum R[9], const mjtNum v[3]) {  /* r = R^T v */
+  for (int i = 0; i < 3; i++) r[i] = R[i]*v[0] + R[3+i]*v[1] + R[6+i]*v[2];
+}
+
+static inline void mat6_vec(mjtNum r[6], const mjtNum A[36], const mjtNum v[6]) {
+  for (int i = 0; i < 6; i++) {
+    mjtNum s = 0;
+    for (int j = 0; j < 6; j++) s += A[6*i+j]*v[j];
+    r[i] = s;
+  }
+}
+
+/* r = M_A v for a body (diagonal fast path) */
+static inline void ma_vec(mjtNum r[6], const mjtNum MA[36], int diag, const mjtNum v[6]) {
+  if (diag) {
+    for (int i = 0; i < 6; i++) r[i] = MA[7*i]*v[i];
+  } else {
+    mat6_vec(r, MA, v);
+  }
+}
+
+/* eigenvalues of a symmetric 6x6 matrix (cyclic Jacobi), for the PSD check only */
+static void eig6(const mjtNum A[36], mjtNum ev[6]) {
+  mjtNum a[36];
+  memcpy(a, A, sizeof(a));
+  for (int sweep = 0; sweep < 100; sweep++) {
+    mjtNum off = 0;
+    for (int p = 0; p < 6; p++) for (int q = p+1; q < 6; q++) off += a[6*p+q]*a[6*p+q];
+    if (off < 1e-300) break;
+    for (int p = 0; p < 6; p++) {
+      for (int q = p+1; q < 6; q++) {
+        mjtNum apq = a[6*p+q];
+        if (apq == 0) continue;
+        mjtNum theta = (a[6*q+q] - a[6*p+p]) / (2*apq);
+        mjtNum t = (theta >= 0 ? 1 : -1) / (fabs(theta) + sqrt(theta*theta + 1));
+        mjtNum c = 1 / sqrt(t*t + 1), s = t*c;
+        for (int k = 0; k < 6; k++) {
+          mjtNum akp = a[6*k+p], akq = a[6*k+q];
+          a[6*k+p] = c*akp - s*akq;
+          a[6*k+q] = s*akp + c*akq;
+        }
+        for (int k = 0; k < 6; k++) {
+          mjtNum apk = a[6*p+k], aqk = a[6*q+k];
+          a[6*p+k] = c*apk - s*aqk;
+          a[6*q+k] = s*apk + c*aqk;
+        }
+      }
+    }
+  }
+  for (int i = 0; i < 6; i++) ev[i] = a[7*i];
+}
+
+/*------------------------------------- configuration ----------------------------------------*/
+
+static const char* BODY_FIELDS[] = {"added_mass", "displaced_mass", "buoyancy_center", "drag_coef",
+                                    "drag_area", "rot_drag_coef", "dry", "drag_geom", NULL};
+static const char* HEALEY_ORDER[] = {"k1", "k2", "kh", "k3", "k4", "prop_radius", "gear_ratio",
+                                     "pitch", "tunnel_area", "cl_max", "cd_max"};
+
+static int fail(char* err, int n, const char* fmt, ...) {
+  va_list ap;
+  va_start(ap, fmt);
+  vsnprintf(err, n, fmt, ap);
+  va_end(ap);
+  return -1;
+}
+
+static const mjtNum* numeric(const mjModel* m, const char* name, int* size) {
+  for (int i = 0; i < m->nnumeric; i++) {
+    if (!strcmp(m->names + m->name_numericadr[i], name)) {
+      *size = m->numeric_size[i];
+      return m->numeric_data + m->numeric_adr[i];
+    }
+  }
+  *size = 0;
+  return NULL;
+}
+
+static const char* text(const mjModel* m, const char* name) {
+  for (int i = 0; i < m->ntext; i++) {
+    if (!strcmp(m->names + m->name_textadr[i], name)) return m->text_data + m->text_adr[i];
+  }
+  return NULL;
+}
+
+static int all_finite(const mjtNum* v, int n) {
+  for (int i = 0; i < n; i++) if (!isfinite(v[i])) return 0;
+  return 1;
+}
+
+static int all_nonneg(const mjtNum* v, int n) {
+  for (int i = 0; i < n; i++) if (!(v[i] >= 0)) return 0;
+  return 1;
+}
+
+static void fmt_vec(char* buf, int n, const mjtNum* v, int k) {
+  int used = snprintf(buf, n, "[");
+  for (int i = 0; i < k && used < n; i++) used += snprintf(buf + used, n - used, i ? ", %.6g" : "%.6g", v[i]);
+  if (used < n) snprintf(buf + used, n - used, "]");
+}
+
+static int is_body_field(const char* f) {
+  for (int i = 0; BODY_FIELDS[i]; i++) if (!strcmp(f, BODY_FIELDS[i])) return 1;
+  return 0;
+}
+
+/* every "urvm:" annotation must be one the layer understands (catches typos) */
+static int check_names(const mjModel* m, const char* name, char* err, int n) {
+  if (strncmp(name, "urvm:", 5)) return 0;
+  const char* rest = name + 5;
+  if (!strcmp(rest, "fluid:density") || !strcmp(rest, "thruster")) return 0;
+  if (!strncmp(rest, "thruster:", 9)) {
+    if (mj_name2id(m, mjOBJ_ACTUATOR, rest + 9) >= 0) return 0;
+  } else {
+    const char* colon = strrchr(rest, ':');
+    if (colon && colon != rest) {
+      char body[256];
+      int len = (int)(colon - rest);
+      if (len < (int)sizeof(body)) {
+        memcpy(body, rest, len);
+        body[len] = 0;
+        int b = mj_name2id(m, mjOBJ_BODY, body);
+        if (b > 0 && is_body_field(colon + 1)) return 0;
+      }
+    }
+  }
+  return fail(err, n, "unknown annotation '%s' (expected urvm:fluid:density, urvm:thruster[:<actuator>] "
+              "or urvm:<body>:<field> with field one of added_mass displaced_mass buoyancy_center "
+              "drag_coef drag_area rot_drag_coef dry drag_geom)", name);
+}
+
+static int parse_added_mass(const mjtNum* v, int size, const char* where, mjtNum MA[36], char* err, int n) {
+  mjtNum A[36] = {0};
+  if (size == 6) {
+    for (int i = 0; i < 6; i++) A[7*i] = v[i];
+  } else if (size == 36) {
+    memcpy(A, v, sizeof(A));
+  } else {
+    return fail(err, n, "%s: expected 6 (diagonal) or 36 (full 6x6) numbers, got %d", where, size);
+  }
+  if (!all_finite(A, 36)) return fail(err, n, "%s: non-finite entry in the added-mass matrix", where);
+  mjtNum amax = 0, asym = 0;
+  int ai = 0, aj = 0;
+  for (int i = 0; i < 6; i++) {
+    for (int j = 0; j < 6; j++) {
+      if (fabs(A[6*i+j]) > amax) amax = fabs(A[6*i+j]);
+      mjtNum dsym = fabs(A[6*i+j] - A[6*j+i]);
+      if (dsym > asym) { asym = dsym; ai = i; aj = j; }
+    }
+  }
+  if (asym > 1e-9 * (amax > 1 ? amax : 1)) {
+    return fail(err, n, "%s: added-mass matrix is not symmetric: M[%d,%d] = %.17g but M[%d,%d] = %.17g",
+                where, ai, aj, A[6*ai+aj], aj, ai, A[6*aj+ai]);
+  }
+  for (int i = 0; i < 6; i++) for (int j = 0; j < 6; j++) MA[6*i+j] = 0.5 * (A[6*i+j] + A[6*j+i]);
+  mjtNum ev[6];
+  eig6(MA, ev);
+  mjtNum lo = ev[0], hi = ev[0];
+  for (int i = 1; i < 6; i++) { if (ev[i] < lo) lo = ev[i]; if (ev[i] > hi) hi = ev[i]; }
+  if (lo < -1e-9 * (hi > 1 ? hi : 1)) {
+    return fail(err, n, "%s: added-mass matrix is not positive semi-definite (smallest eigenvalue %.6g)",
+                where, lo);
+  }
+  return 0;
+}
+
+static int parse_drag(const mjModel* m, int b, const char* bname, UrvmBody* B, char* err, int n) {
+  char key[512], vb[512];
+  int size;
+  snprintf(key, sizeof(key), "urvm:%s:drag_coef", bname);
+  const mjtNum* coef = numeric(m, key, &size);
+  B->drag = DRAG_NONE;
+  if (!coef) return 0;
+  int g = -1;
+  char gkey[512];
+  snprintf(gkey, sizeof(gkey), "urvm:%s:drag_geom", bname);
+  const char* gname = text(m, gkey);
+  if (gname) {
+    g = mj_name2id(m, mjOBJ_GEOM, gname);
+    if (g < 0 || m->geom_bodyid[g] != b) {
+      return fail(err, n, "body '%s': %s names geom '%s', which is not a geom of body '%s'",
+                  bname, gkey, gname, bname);
+    }
+  } else {
+    for (int k = m->body_geomadr[b]; k >= 0 && k < m->body_geomadr[b] + m->body_geomnum[b]; k++) {
+      int t = m->geom_type[k];
+      if (t == mjGEOM_BOX || t == mjGEOM_CYLINDER || t == mjGEOM_CAPSULE) { g = k; break; }
+    }
+    if (g < 0) {
+      return fail(err, n, "body '%s' has drag_coef but no box, cylinder or capsule geom to compute drag on",
+                  bname);
+    }
+  }
+  if (!all_finite(coef, size) || !all_nonneg(coef, size)) {
+    fmt_vec(vb, sizeof(vb), coef, size);
+    return fail(err, n, "body '%s': %s must be finite and >= 0, got %s", bname, key, vb);
+  }
+  mjtNum R[9];
+  mju_quat2Mat(R, m->geom_quat + 4*g);
+  const mjtNum* gs = m->geom_size + 3*g;
+  if (m->geom_type[g] == mjGEOM_BOX) {
+    mjtNum dev = 0;
+    for (int i = 0; i < 3; i++) if (fabs(m->geom_pos[3*g+i]) > dev) dev = fabs(m->geom_pos[3*g+i]);
+    for (int i = 0; i < 9; i++) if (fabs(R[i] - (i % 4 == 0)) > dev) dev = fabs(R[i] - (i % 4 == 0));
+    if (dev > 1e-12) {
+      return fail(err, n, "box drag needs body '%s''s box geom centred on and aligned with the body frame",
+                  bname);
+    }
+    if (size != 3) {
+      return fail(err, n, "body '%s': %s for a box needs 3 numbers (C_x C_y C_z), got %d", bname, key, size);
+    }
+    B->drag = DRAG_BOX;
+    for (int i = 0; i < 3; i++) { B->size[i] = 2 * gs[i]; B->coef[i] = coef[i]; }
+    snprintf(key, sizeof(key), "urvm:%s:drag_area", bname);
+    const mjtNum* area = numeric(m, key, &size);
+    if (area) {
+      if (size != 3 || !all_finite(area, 3) || !all_nonneg(area, 3)) {
+        fmt_vec(vb, sizeof(vb), area, size);
+        return fail(err, n, "body '%s': %s needs 3 finite areas >= 0, got %s", bname, key, vb);
+      }
+      memcpy(B->area, area, 3*sizeof(mjtNum));
+    } else {
+      B->area[0] = B->size[1]*B->size[2];
+      B->area[1] = B->size[0]*B->size[2];
+      B->area[2] = B->size[0]*B->size[1];
+    }
+    snprintf(key, sizeof(key), "urvm:%s:rot_drag_coef", bname);
+    const mjtNum* rot = numeric(m, key, &size);
+    memset(B->rot, 0, sizeof(B->rot));
+    if (rot) {
+      if (size != 9 || !all_finite(rot, 9) || !all_nonneg(rot, 9)) {
+        fmt_vec(vb, sizeof(vb), rot, size);
+        return fail(err, n, "body '%s': %s needs 9 finite numbers >= 0 (3x3), got %s", bname, key, vb);
+      }
+      memcpy(B->rot, rot, 9*sizeof(mjtNum));
+    }
+    return 0;
+  }
+  if (size != 1) {
+    return fail(err, n, "body '%s': %s for a cylinder needs 1 number, got %d", bname, key, size);
+  }
+  B->drag = DRAG_CYLINDER;
+  for (int i = 0; i < 3; i++) { B->center[i] = m->geom_pos[3*g+i]; B->axis[i] = R[3*i+2]; }
+  B->half = gs[1];
+  B->radius = gs[0];
+  B->ccoef = coef[0];
+  return 0;
+}
+
+static int parse_healey(const mjtNum* v, int size, const char* aname, mjtNum p[H_N], char* err, int n) {
+  if (size != H_N) {
+    return fail(err, n, "thruster '%s': expected %d Healey parameters (k1 k2 kh k3 k4 prop_radius "
+                "gear_ratio pitch tunnel_area cl_max cd_max), got %d", aname, H_N, size);
+  }
+  for (int i = 0; i < H_N; i++) {
+    if (!isfinite(v[i])) return fail(err, n, "thruster '%s': %s = %g is not finite", aname, HEALEY_ORDER[i], v[i]);
+    p[i] = v[i];
+  }
+  static const int positive[] = {H_K2, H_KH, H_K3, H_R, H_NGR, H_AREA};
+  static const int nonneg[] = {H_K1, H_K4, H_CL, H_CD};
+  for (int i = 0; i < 6; i++) {
+    if (!(p[positive[i]] > 0)) {
+      return fail(err, n, "thruster '%s': %s = %g must be > 0", aname, HEALEY_ORDER[positive[i]], p[positive[i]]);
+    }
+  }
+  for (int i = 0; i < 4; i++) {
+    if (!(p[nonneg[i]] >= 0)) {
+      return fail(err, n, "thruster '%s': %s = %g must be >= 0", aname, HEALEY_ORDER[nonneg[i]], p[nonneg[i]]);
+    }
+  }
+  return 0;
+}
+
+static int flag(const mjModel* m, int instance, const char* key) {
+  const char* s = instance >= 0 ? mj_getPluginConfig(m, instance, key) : NULL;
+  if (!s || !*s) return 1;
+  return !(!strcmp(s, "false") || !strcmp(s, "0") || !strcmp(s, "off"));
+}
+
+static void urvm_free(Urvm* u) {
+  if (!u) return;
+  free(u->bodies); free(u->thr);
+  free(u->Fc); free(u->Ic); free(u->acc0);
+  free(u->M_aug); free(u->thrust); free(u->numeric); free(u->mpos);
+  free(u);
+}
+
+/* Read and validate the annotations of a compiled model (annotations.py's rules). */
+static int urvm_parse(const mjModel* m, int instance, Urvm* u, char* err, int n) {
+  char key[512], where[600], vb[512];
+  int size;
+  for (int i = 0; i < m->nnumeric; i++) if (check_names(m, m->names + m->name_numericadr[i], err, n)) return -1;
+  for (int i = 0; i < m->ntext; i++) if (check_names(m, m->names + m->name_textadr[i], err, n)) return -1;
+
+  const mjtNum* rho = numeric(m, "urvm:fluid:density", &size);
+  u->rho = 998.0;
+  if (rho) {
+    if (size != 1 || !isfinite(rho[0]) || rho[0] < 0) {
+      fmt_vec(vb, sizeof(vb), rho, size);
+      return fail(err, n, "urvm:fluid:density must be one finite number >= 0, got %s", vb);
+    }
+    u->rho = rho[0];
+  }
+  u->use_am = flag(m, instance, "added_mass");
+  u->use_drag = flag(m, instance, "drag");
+  u->use_buoy = flag(m, instance, "buoyancy");
+  u->use_thr = flag(m, instance, "thrusters");
+  const char* gp = instance >= 0 ? mj_getPluginConfig(m, instance, "gauss_points") : NULL;
+  u->gl_n = DEFAULT_GAUSS;
+  if (gp && *gp) {
+    char* end;
+    long g = strtol(gp, &end, 10);
+    if (*end || g < 1 || g > MAX_GAUSS) {
+      return fail(err, n, "plugin config gauss_points = '%s' must be an integer in [1, %d]", gp, MAX_GAUSS);
+    }
+    u->gl_n = (int) g;
+  }
+  gauss_legendre(u->gl_n, u->gl_x, u->gl_w);
+
+  u->bodies = (UrvmBody*) calloc(m->nbody > 1 ? m->nbody : 1, sizeof(UrvmBody));
+  u->nbody = 0;
+  for (int b = 1; b < m->nbody; b++) {
+    const char* name = m->names + m->name_bodyadr[b];
+    if (!*name) return fail(err, n, "body #%d has no name; hydrodynamic annotations are keyed by body name", b);
+    snprintf(key, sizeof(key), "urvm:%s:dry", name);
+    const mjtNum* dry = numeric(m, key, &size);
+    if (dry && size >= 1 && dry[0] == 1) continue;
+    snprintf(key, sizeof(key), "urvm:%s:added_mass", name);
+    const mjtNum* am = numeric(m, key, &size);
+    int am_size = size;
+    char key2[512];
+    snprintf(key2, sizeof(key2), "urvm:%s:displaced_mass", name);
+    const mjtNum* mf = numeric(m, key2, &size);
+    int mf_size = size;
+    if (!am || !mf) {
+      return fail(err, n, "body '%s': missing hydrodynamic annotation(s) %s%s%s (or mark it dry with "
+                  "<numeric name=\"urvm:%s:dry\" data=\"1\"/>)", name, am ? "" : key,
+                  (!am && !mf) ? ", " : "", mf ? "" : key2, name);
+    }
+    UrvmBody* B = u->bodies + u->nbody;
+    B->body = b;
+    snprintf(where, sizeof(where), "body '%s', field %s", name, key);
+    if (parse_added_mass(am, am_size, where, B->MA, err, n)) return -1;
+    B->diag = 1;
+    for (int i = 0; i < 36; i++) if (i % 7 && B->MA[i] != 0) B->diag = 0;
+    if (mf_size != 1 || !isfinite(mf[0]) || mf[0] < 0) {
+      fmt_vec(vb, sizeof(vb), mf, mf_size);
+      return fail(err, n, "body '%s': %s must be one finite number >= 0 kg, got %s", name, key2, vb);
+    }
+    B->mf = mf[0];
+    snprintf(key, sizeof(key), "urvm:%s:buoyancy_center", name);
+    const mjtNum* cb = numeric(m, key, &size);
+    if (cb) {
+      if (size != 3 || !all_finite(cb, 3)) {
+        fmt_vec(vb, sizeof(vb), cb, size);
+        return fail(err, n, "body '%s': %s must be 3 finite numbers, got %s", name, key, vb);
+      }
+      memcpy(B->cb, cb, 3*sizeof(mjtNum));
+    } else {
+      memcpy(B->cb, m->body_ipos + 3*b, 3*sizeof(mjtNum));
+    }
+    if (parse_drag(m, b, name, B, err, n)) return -1;
+    u->nbody++;
+  }
+
+  int dsize;
+  const mjtNum* dflt = numeric(m, "urvm:thruster", &dsize);
+  u->thr = (UrvmThruster*) calloc(m->nactuator > 0 ? m->nactuator : 1, sizeof(UrvmThruster));
+  u->nthr = 0;
+  for (int a = 0; a < m->nactuator; a++) {
+    if (!(m->actuator_dyntype[a] == mjDYN_USER && m->actuator_actnum[a] == 2 &&
+          m->actuator_trntype[a] == mjTRN_SITE)) continue;
+    const char* aname = m->names + m->name_actuatoradr[a];
+    snprintf(key, sizeof(key), "urvm:thruster:%s", aname);
+    const mjtNum* v = numeric(m, key, &size);
+    if (!v) { v = dflt; size = dsize; }
+    if (!v) {
+      return fail(err, n, "thruster actuator '%s' has no Healey parameters (urvm:thruster or %s)", aname, key);
+    }
+    UrvmThruster* T = u->thr + u->nthr;
+    if (parse_healey(v, size, aname, T->p, err, n)) return -1;
+    T->s2p = sin(2*T->p[H_PITCH]);
+    T->c2p = cos(2*T->p[H_PITCH]);
+    T->act = a;
+    T->out = m->actuator_outadr[a];
+    T->ctrl = m->actuator_ctrladr[a];
+    T->site = m->actuator_trnid[2*a];
+    T->adr = m->actuator_actadr[a];
+    const mjtNum* gear = m->actuator_gear + 6*T->out;
+    mjtNum gn = sqrt(gear[0]*gear[0] + gear[1]*gear[1] + gear[2]*gear[2]);
+    if (gear[3] != 0 || gear[4] != 0 || gear[5] != 0 || gn == 0) {
+      fmt_vec(vb, sizeof(vb), gear, 6);
+      return fail(err, n, "thruster '%s' gear must be a pure force direction [gx gy gz 0 0 0], got %s", aname, vb);
+    }
+    for (int i = 0; i < 3; i++) T->dir[i] = gear[i] / gn;
+    u->nthr++;
+  }
+
+  u->vehicle = -1;
+  for (int j = 0; j < m->njnt && u->vehicle < 0; j++) {
+    if (m->jnt_type[j] == mjJNT_FREE) u->vehicle = m->jnt_bodyid[j];
+  }
+  for (int b = 1; b < m->nbody && u->vehicle < 0; b++) {
+    if (m->body_parentid[b] == 0) u->vehicle = b;
+  }
+  if (u->vehicle < 0) return fail(err, n, "no body below the world; nothing to simulate");
+
+  /* where J^T M_A J goes: for dof j and each of its ancestors i (walking dof_parentid from j),
+   * the index of entry (j, i) in MuJoCo's sparse M, or -1 where MuJoCo's reduced pattern has no
+   * entry (a lone simple free body: its translational dofs are decoupled in M). Those couplings
+   * are dropped, as layer.py does; they vanish while the body's axes are aligned with the world. */
+  u->nwalk = 0;
+  for (int j = 0; j < m->nv; j++) for (int i = j; i >= 0; i = m->dof_parentid[i]) u->nwalk++;
+  u->mpos = (int*) malloc((u->nwalk + 1)*sizeof(int));
+  if (!u->mpos) return fail(err, n, "out of memory");
+  for (int j = 0, q = 0; j < m->nv; j++) {
+    for (int i = j; i >= 0; i = m->dof_parentid[i], q++) {
+      u->mpos[q] = -1;
+      for (int e = m->M_rowadr[j]; e < m->M_rowadr[j] + m->M_rownnz[j]; e++) {
+        if (m->M_colind[e] == i) u->mpos[q] = e;
+      }
+    }
+  }
+  u->model = m;
+  u->nnumeric = m->nnumericdata;
+  u->numeric = (mjtNum*) malloc((m->nnumericdata + 1)*sizeof(mjtNum));
+  if (!u->numeric) return fail(err, n, "out of memory");
+  memcpy(u->numeric, m->numeric_data, m->nnumericdata*sizeof(mjtNum));
+
+  int nC = u->nC = m->nC;
+  u->nv = m->nv;
+  u->nb = m->nbody;
+  u->Fc = (mjtNum*) calloc(6*m->nbody, sizeof(mjtNum));
+  u->Ic = (mjtNum*) calloc(36*m->nbody, sizeof(mjtNum));
+  u->acc0 = (mjtNum*) calloc(6*m->nbody, sizeof(mjtNum));
+  u->M_aug = (mjtNum*) calloc(nC + 1, sizeof(mjtNum));
+  u->thrust = (mjtNum*) calloc(u->nthr + 1, sizeof(mjtNum));
+  if (!u->Fc || !u->Ic || !u->acc0 || !u->M_aug || !u->thrust) return fail(err, n, "out of memory");
+  u->have_aug = 0;
+  return 0;
+}
+
+/*------------------------------------- inputs -----------------------------------------------*/
+
+/* world-frame current (v_f, a_f) at time t from the plugin state (urvm_mj.hydro.current) */
+static void current_ramps(const mjtNum* st, mjtNum t, mjtNum v[3], mjtNum a[3]) {
+  v[0] = st[ST_V0]; v[1] = st[ST_V0+1]; v[2] = st[ST_V0+2];
+  a[0] = a[1] = a[2] = 0;
+  int nr = (int) st[ST_NRAMP];
+  if (nr > MAX_RAMPS) nr = MAX_RAMPS;
+  for (int k = 0; k < nr; k++) {
+    const mjtNum* r = st + ST_RAMPS + RAMP_SIZE*k;
+    mjtNum s, ds;
+    if (r[4] == 0) {
+      s = t >= r[3] ? 1.0 : 0.0;
+      ds = 0.0;
+    } else {
+      mjtNum x = (t - r[3]) / r[4];
+      x = x < 0 ? 0 : (x > 1 ? 1 : x);
+      s = x*x*(3.0 - 2.0*x);
+      ds = 6.0*x*(1.0 - x) / r[4];
+    }
+    for (int i = 0; i < 3; i++) { v[i] += s*r[i]; a[i] += ds*r[i]; }
+  }
+}
+
+/* the current: a function set on this data (evaluated once per time), else the plugin state */
+static void current(Urvm* u, const mjtNum* st, mjtNum t, mjtNum v[3], mjtNum a[3]) {
+  if (!u->cfn) {
+    current_ramps(st, t, v, a);
+    return;
+  }
+  if (!u->cvalid || u->ct != t) {
+    u->cfn(t, u->cv);
+    u->ct = t;
+    u->cvalid = 1;
+  }
+  for (int i = 0; i < 3; i++) { v[i] = u->cv[i]; a[i] = u->cv[3+i]; }
+}
+
+/*------------------------------------- force laws (urvm_mj.hydro) ---------------------------*/
+
+/* -C_A(nu_r) nu_r (eq 4.5): -[w x p_l; v x p_l + w x p_a], p = M_A nu_r */
+static void coriolis(mjtNum f[6], const mjtNum MA[36], int diag, const mjtNum nur[6]) {
+  mjtNum p[6], c1[3], c2[3], c3[3];
+  ma_vec(p, MA, diag, nur);
+  cross3(c1, nur+3, p);
+  cross3(c2, nur, p);
+  cross3(c3, nur+3, p+3);
+  for (int i = 0; i < 3; i++) { f[i] = -c1[i]; f[3+i] = -(c2[i] + c3[i]); }
+}
+
+/* box strip drag (eq 4.8-4.10), body frame at the box centre */
+static void box_drag(mjtNum f[6], const mjtNum nur[6], const UrvmBody* B, mjtNum rho) {
+  mjtNum speed = sqrt(nur[0]*nur[0] + nur[1]*nur[1] + nur[2]*nur[2]);
+  for (int i = 0; i < 3; i++) f[i] = -0.5*rho*B->area[i]*B->coef[i]*nur[i]*speed;
+  const mjtNum* D = B->size;
+  for (int j = 0; j < 3; j++) {
+    mjtNum w = nur[3+j], mom = 0;
+    for (int k = 0; k < 3; k++) {
+      if (k == j) continue;
+      int l = 3 - j - k;
+      mjtNum D4 = D[l]*D[l]*D[l]*D[l];
+      mom -= 0.5*rho*B->rot[3*j+k]*D[j]*D4/32.0*w*fabs(w);
+    }
+    f[3+j] = mom;
+  }
+}
+
+/* n-point Gauss-Legendre nodes and weights on [-1, 1] (Newton on P_n, as numpy's leggauss) */
+static void gauss_legendre(int n, mjtNum* x, mjtNum* w) {
+  for (int i = 0; i < (n + 1)/2; i++) {
+    mjtNum z = cos(mjPI*(i + 0.75)/(n + 0.5)), p1 = 1, p2 = 0, dp = 1;
+    for (int it = 0; it < 100; it++) {
+      p1 = 1; p2 = 0;
+      for (int j = 1; j <= n; j++) { mjtNum p3 = p2; p2 = p1; p1 = ((2*j - 1)*z*p2 - (j - 1)*p3)/j; }
+      dp = n*(z*p1 - p2)/(z*z - 1);
+      mjtNum dz = p1/dp;
+      z -= dz;
+      if (fabs(dz) < 1e-17) break;
+    }
+    p1 = 1; p2 = 0;
+    for (int j = 1; j <= n; j++) { mjtNum p3 = p2; p2 = p1; p1 = ((2*j - 1)*z*p2 - (j - 1)*p3)/j; }
+    dp = n*(z*p1 - p2)/(z*z - 1);
+    x[i] = -z; x[n - 1 - i] = z;
+    w[i] = w[n - 1 - i] = 2/((1 - z*z)*dp*dp);
+  }
+  if (n % 2) x[n/2] = 0;
+}
+
+/* cylinder normal-flow strip drag (eq 4.11), split at the speed minimum, about the body origin */
+static void cylinder_drag(mjtNum f[6], const mjtNum nur[6], const UrvmBody* B, mjtNum rho,
+                          int gl_n, const mjtNum* gl_x, const mjtNum* gl_w) {
+  const mjtNum *v = nur, *w = nur + 3, *e = B->axis, *c = B->center;
+  mjtNum wc[3], a[3], b[3], alpha[3], beta[3];
+  cross3(wc, w, c);
+  for (int i = 0; i < 3; i++) a[i] = v[i] + wc[i];
+  cross3(b, w, e);
+  mjtNum ae = a[0]*e[0] + a[1]*e[1] + a[2]*e[2], be = b[0]*e[0] + b[1]*e[1] + b[2]*e[2];
+  for (int i = 0; i < 3; i++) { alpha[i] = a[i] - ae*e[i]; beta[i] = b[i] - be*e[i]; }
+  mjtNum bb = beta[0]*beta[0] + beta[1]*beta[1] + beta[2]*beta[2];
+  mjtNum h = B->half, cuts[3] = {-h, h, h};
+  int ncut = 2;
+  if (bb > 0) {
+    mjtNum ls = -(alpha[0]*beta[0] + alpha[1]*beta[1] + alpha[2]*beta[2]) / bb;
+    if (-h < ls && ls < h) { cuts[1] = ls; ncut = 3; }
+  }
+  mjtNum force[3] = {0, 0, 0}, first[3] = {0, 0, 0};
+  for (int s = 0; s + 1 < ncut; s++) {
+    mjtNum lo = cuts[s], hi = cuts[s+1], half = 0.5*(hi - lo), mid = 0.5*(hi + lo);
+    mjtNum L[MAX_GAUSS], V0[MAX_GAUSS], V1[MAX_GAUSS], V2[MAX_GAUSS], DN[MAX_GAUSS];
+    for (int q = 0; q < gl_n; q++) {      /* straight-line loops: the compiler vectorises them */
+      L[q] = mid + half*gl_x[q];
+      V0[q] = alpha[0] + L[q]*beta[0];
+      V1[q] = alpha[1] + L[q]*beta[1];
+      V2[q] = alpha[2] + L[q]*beta[2];
+    }
+    for (int q = 0; q < gl_n; q++) DN[q] = sqrt(V0[q]*V0[q] + V1[q]*V1[q] + V2[q]*V2[q]) * (gl_w[q]*half);
+    mjtNum acc[2][6] = {{0}};              /* two partial sums: shorter add chains */
+    for (int q = 0; q < gl_n; q++) {
+      mjtNum* a = acc[q & 1];
+      mjtNum f0 = V0[q]*DN[q], f1 = V1[q]*DN[q], f2 = V2[q]*DN[q];
+      a[0] += f0; a[1] += f1; a[2] += f2;
+      a[3] += f0*L[q]; a[4] += f1*L[q]; a[5] += f2*L[q];
+    }
+    for (int i = 0; i < 3; i++) { force[i] += acc[0][i] + acc[1][i]; first[i] += acc[0][3+i] + acc[1][3+i]; }
+  }
+  mjtNum k = -0.5*rho*B->ccoef*2.0*B->radius, m1[3], m2[3];
+  for (int i = 0; i < 3; i++) { force[i] *= k; first[i] *= k; }
+  cross3(m1, c, force);
+  cross3(m2, e, first);
+  for (int i = 0; i < 3; i++) { f[i] = force[i]; f[3+i] = m1[i] + m2[i]; }
+}
+
+/* Body-frame velocity nu of body b's frame origin and (if bias) Jdot qvel in body coordinates (the
+ * body-frame acceleration at zero qacc, layer.py's body_bias), from MuJoCo's com-based spatial
+ * quantities at c = subtree com of b's tree (ang; lin): with r = origin - c,
+ *   nu = R^T [v_c + w x r; w]   (cvel),   Jdot qvel = R^T [a0 + alpha0 x r; alpha0]
+ * where (alpha0, a0) = sum over b's chain of cdof_dot qvel (acc0, accumulated down the tree);
+ * the w x v terms of mj_jacDot and of the body-frame derivative cancel exactly. */
+static const mjtNum* body_kin(const mjModel* m, const mjData* d, const Urvm* u, int b, mjtNum r[3],
+                              mjtNum nu[6], mjtNum* bias) {
+  const mjtNum *R = d->xmat + 9*b, *p = d->xpos + 3*b, *c = d->subtree_com + 3*m->body_rootid[b];
+  const mjtNum* cv = d->cvel + 6*b;
+  mjtNum t[3];
+  for (int i = 0; i < 3; i++) r[i] = p[i] - c[i];
+  cross3(t, cv, r);
+  for (int i = 0; i < 3; i++) t[i] += cv[3+i];
+  mat3T_vec(nu, R, t);
+  mat3T_vec(nu + 3, R, cv);
+  if (bias) {
+    const mjtNum* a0 = u->acc0 + 6*b;
+    cross3(t, a0, r);
+    for (int i = 0; i < 3; i++) t[i] += a0[3+i];
+    mat3T_vec(bias, R, t);
+    mat3T_vec(bias + 3, R, a0);
+  }
+  return R;
+}
+
+/* a body-frame wrench f = [force; moment at the origin] as a world spatial force [torque; force]
+ * at c, added to Fc */
+static void add_wrench(mjtNum Fc[6], const mjtNum R[9], const mjtNum r[3], const mjtNum f[6]) {
+  mjtNum F[3], T[3], rF[3];
+  for (int i = 0; i < 3; i++) {
+    F[i] = R[3*i]*f[0] + R[3*i+1]*f[1] + R[3*i+2]*f[2];
+    T[i] = R[3*i]*f[3] + R[3*i+1]*f[4] + R[3*i+2]*f[5];
+  }
+  cross3(rF, r, F);
+  for (int i = 0; i < 3; i++) { Fc[i] += T[i] + rF[i]; Fc[3+i] += F[i]; }
+}
+
+/* I += X^T M_A X: the body's added mass as a com-based spatial inertia ((ang; lin) at c, world),
+ * X the map from com-based spatial velocity to the body-frame nu: nu_lin = R^T (v - r x w),
+ * nu_ang = R^T w */
+static void add_inertia(mjtNum I[36], const mjtNum R[9], const mjtNum r[3], const mjtNum MA[36], int diag) {
+  mjtNum X[36] = {0}, Y[36];
+  for (int i = 0; i < 3; i++) {
+    for (int j = 0; j < 3; j++) {
+      mjtNum Rt = R[3*j+i];                         /* (R^T)_ij */
+      X[6*i + 3 + j] = Rt;                          /* nu_lin <- v */
+      X[6*(3+i) + j] = Rt;                          /* nu_ang <- w */
+    }
+    /* nu_lin <- w: row i of -R^T [r]x, with a = row i of R^T: -a^T [r]x = (r x a)^T */
+    const mjtNum a[3] = {R[i], R[3+i], R[6+i]};
+    mjtNum row[3];
+    cross3(row, r, a);
+    for (int j = 0; j < 3; j++) X[6*i + j] = row[j];
+  }
+  if (diag) {
+    /* X = [[P, R^T], [R^T, 0]], M_A = diag(Dl, Da): I = [[P^T Dl P + R Da R^T, P^T Dl R^T],
+     * [R Dl P, R Dl R^T]] - a quarter of the products of the dense form */
+    mjtNum DP[9], DR[9];
+    for (int i = 0; i < 3; i++) {
+      for (int j = 0; j < 3; j++) {
+        DP[3*i + j] = MA[7*i]*X[6*i + j];           /* Dl P */
+        DR[3*i + j] = MA[7*i]*X[6*i + 3 + j];       /* Dl R^T */
+      }
+    }
+    for (int i = 0; i < 3; i++) {
+      for (int j = 0; j < 3; j++) {
+        mjtNum ww = 0, wv = 0, vv = 0;
+        for (int k = 0; k < 3; k++) {
+          ww += X[6*k + i]*DP[3*k + j] + X[6*(3+k) + i]*MA[7*(3+k)]*X[6*(3+k) + j];
+          wv += X[6*k + i]*DR[3*k + j];
+          vv += X[6*k + 3 + i]*DR[3*k + j];
+        }
+        I[6*i + j] += ww;
+        I[6*i + 3 + j] += wv;
+        I[6*(3+j) + i] += wv;
+        I[6*(3+i) + 3 + j] += vv;
+      }
+    }
+    return;
+  } else {
+    for (int i = 0; i < 6; i++) for (int j = 0; j < 6; j++) {
+      mjtNum s = 0;
+      for (int k = 0; k < 6; k++) s += MA[6*i + k]*X[6*k + j];
+      Y[6*i + j] = s;
+    }
+  }
+  for (int i = 0; i < 6; i++) {
+    for (int j = 0; j <= i; j++) {
+      mjtNum s = 0;
+      for (int k = 0; k < 6; k++) s += X[6*k + i]*Y[6*k + j];
+      I[6*i + j] += s;
+      if (j < i) I[6*j + i] += s;
+    }
+  }
+}
+
+/* This data's configuration for model m, re-read when the data is stepped with another model. */
+static Urvm* config(const mjModel* m, mjData* d, int instance) {
+  Urvm* u = (Urvm*) d->plugin_data[instance];
+  if (!u) return NULL;
+  if (u->model == m && u->nnumeric == m->nnumericdata &&
+      !memcmp(u->numeric, m->numeric_data, m->nnumericdata*sizeof(mjtNum))) {
+    return u;
+  }
+  char err[1024];
+  Urvm* fresh = (Urvm*) calloc(1, sizeof(Urvm));
+  if (!fresh || urvm_parse(m, instance, fresh, err, sizeof(err))) {
+    urvm_free(fresh);
+    mju_error(URVM_PLUGIN_NAME ": %s", fresh ? err : "out of memory");
+    return NULL;
+  }
+  fresh->cfn = u->cfn;
+  urvm_free(u);
+  d->plugin_data[instance] = (uintptr_t) fresh;
+  return fresh;
+}
+
+/*------------------------------------- plugin callbacks -------------------------------------*/
+
+static void passive(const mjModel* m, mjData* d, int instance) {
+  Urvm* u = config(m, d, instance);
+  if (!u) return;
+  const mjtNum* st = d->plugin_state + m->plugin_stateadr[instance];
+  int nv = u->nv, nC = u->nC, nb = u->nb;
+  mjtNum vf[3], af[3];
+  current(u, st, d->time, vf, af);
+  int augment = u->use_am && !(u->have_aug && !memcmp(d->M, u->M_aug, nC*sizeof(mjtNum)));
+  memset(u->Fc, 0, 6*nb*sizeof(mjtNum));
+  if (augment) memset(u->Ic, 0, 36*nb*sizeof(mjtNum));
+  if (u->use_am) {
+    /* acc0 = sum of cdof_dot qvel over each body's chain, down the tree (parents come first) */
+    for (int b = 1; b < nb; b++) {
+      mjtNum* a = u->acc0 + 6*b;
+      int par = m->body_parentid[b];
+      for (int i = 0; i < 6; i++) a[i] = par > 0 ? u->acc0[6*par + i] : 0;
+      for (int j = m->body_dofadr[b]; j >= 0 && j < m->body_dofadr[b] + m->body_dofnum[b]; j++) {
+        const mjtNum* cdd = d->cdof_dot + 6*j;
+        for (int i = 0; i < 6; i++) a[i] += cdd[i]*d->qvel[j];
+      }
+    }
+  }
+
+  for (int k = 0; k < u->nbody; k++) {
+    const UrvmBody* B = u->bodies + k;
+    mjtNum nu[6], bias[6], r[3], nur[6], vfb[3], afb[3], f[6] = {0, 0, 0, 0, 0, 0}, t[6];
+    const mjtNum* R = body_kin(m, d, u, B->body, r, nu, u->use_am ? bias : NULL);
+    mat3T_vec(vfb, R, vf);
+    mat3T_vec(afb, R, af);
+    for (int i = 0; i < 3; i++) { nur[i] = nu[i] - vfb[i]; nur[3+i] = nu[3+i]; }
+
+    if (u->use_am) {
+      /* -M_A (Jdot qvel + relative_acceleration_bias) + coriolis_wrench (eq 4.4-4.5) */
+      mjtNum acc[6], wvf[3];
+      cross3(wvf, nu+3, vfb);
+      for (int i = 0; i < 3; i++) { acc[i] = (wvf[i] - afb[i]) + bias[i]; acc[3+i] = bias[3+i]; }
+      ma_vec(t, B->MA, B->diag, acc);
+      coriolis(f, B->MA, B->diag, nur);
+      for (int i = 0; i < 6; i++) f[i] -= t[i];
+    }
+    if (u->use_drag && B->drag != DRAG_NONE) {
+      if (B->drag == DRAG_BOX) box_drag(t, nur, B, u->rho);
+      else cylinder_drag(t, nur, B, u->rho, u->gl_n, u->gl_x, u->gl_w);
+      for (int i = 0; i < 6; i++) f[i] += t[i];
+    }
+    if (u->use_buoy) {
+      /* m_f (a_f - g) at the centre of buoyancy (eq 4.12-4.13) */
+      mjtNum gb[3], fb[3], mb[3];
+      mat3T_vec(gb, R, m->opt.gravity);
+      for (int i = 0; i < 3; i++) fb[i] = B->mf*(afb[i] - gb[i]);
+      cross3(mb, B->cb, fb);
+      for (int i = 0; i < 3; i++) { f[i] += fb[i]; f[3+i] += mb[i]; }
+    }
+    add_wrench(u->Fc + 6*B->body, R, r, f);
+    if (augment) add_inertia(u->Ic + 36*B->body, R, r, B->MA, B->diag);
+  }
+
+  const mjtNum* w = st + ST_WRENCH;
+  if (w[0] || w[1] || w[2] || w[3] || w[4] || w[5]) {
+    int vb = u->vehicle;
+    mjtNum nu[6], r[3], f[6], c[3];
+    const mjtNum* R = body_kin(m, d, u, vb, r, nu, NULL);
+    cross3(c, m->body_ipos + 3*vb, w);
+    for (int i = 0; i < 3; i++) { f[i] = w[i]; f[3+i] = w[3+i] + c[i]; }
+    add_wrench(u->Fc + 6*vb, R, r, f);
+  }
+
+  /* composite sums up the tree: a dof moves its body's subtree, so J^T f and J^T M_A J of all
+   * bodies reduce to cdof^T (subtree sums) - the added-mass twin of MuJoCo's composite-rigid-body */
+  for (int b = nb - 1; b > 0; b--) {
+    int par = m->body_parentid[b];
+    if (par <= 0) continue;
+    for (int i = 0; i < 6; i++) u->Fc[6*par + i] += u->Fc[6*b + i];
+    if (augment) {
+      mjtNum* restrict dst = u->Ic + 36*par;
+      const mjtNum* restrict src = u->Ic + 36*b;
+      for (int i = 0; i < 36; i++) dst[i] += src[i];
+    }
+  }
+  for (int j = 0; j < nv; j++) {
+    const mjtNum *cd = d->cdof + 6*j, *F = u->Fc + 6*m->dof_bodyid[j];
+    d->qfrc_passive[j] += cd[0]*F[0] + cd[1]*F[1] + cd[2]*F[2] + cd[3]*F[3] + cd[4]*F[4] + cd[5]*F[5];
+  }
+  if (augment) {
+    for (int j = 0, q = 0; j < nv; j++) {
+      mjtNum F[6];
+      mat6_vec(F, u->Ic + 36*m->dof_bodyid[j], d->cdof + 6*j);
+      for (int i = j; i >= 0; i = m->dof_parentid[i], q++) {   /* the diagonal, then ancestors */
+        if (u->mpos[q] < 0) continue;
+        const mjtNum* ci = d->cdof + 6*i;
+        d->M[u->mpos[q]] += ci[0]*F[0] + ci[1]*F[1] + ci[2]*F[2] + ci[3]*F[3] + ci[4]*F[4] + ci[5]*F[5];
+      }
+    }
+    mj_factorM(m, d);
+    if (d->nefc) mj_projectConstraint(m, d);
+    memcpy(u->M_aug, d->M, nC*sizeof(mjtNum));
+    u->have_aug = 1;
+  }
+}
+
+/* Healey thruster (eq 4.29-4.44, 5.17-5.26): (Omega_dot, u_a_dot, thrust), urvm_mj.thrusters.
+ * phi = atan2(u_a, u_p), alpha_e = pi/2 - pitch - phi, theta = phi; the trigonometric functions of
+ * phi and 2 alpha_e are taken from (u_p, u_a)/|v| and the double-angle identities. */
+static void healey(const UrvmThruster* T, mjtNum rho, mjtNum om, mjtNum ua, mjtNum volt, mjtNum u0,
+                   mjtNum* om_dot, mjtNum* ua_dot, mjtNum* thrust) {
+  const mjtNum* p = T->p;
+  mjtNum up = 0.7*p[H_R]*om/p[H_NGR];
+  mjtNum v2 = up*up + ua*ua;
+  mjtNum c = 1, s = 0;                     /* cos phi, sin phi; atan2(0, 0) = 0 */
+  if (v2 > 0) {
+    mjtNum vn = sqrt(v2);
+    c = up/vn;
+    s = ua/vn;
+  }
+  mjtNum s2f = 2*s*c, c2f = c*c - s*s;
+  mjtNum sin2a = T->s2p*c2f + T->c2p*s2f;      /* sin(2 alpha_e) = sin(2 pitch + 2 phi) */
+  mjtNum cos2a = -(T->c2p*c2f - T->s2p*s2f);   /* cos(2 alpha_e) = -cos(2 pitch + 2 phi) */
+  mjtNum q = 0.5*rho*v2*p[H_AREA];
+  mjtNum lift = q*p[H_CL]*sin2a;
+  mjtNum drag = q*p[H_CD]*(1.0 - cos2a);
+  mjtNum thr = c*lift - s*drag;
+  mjtNum tau_l = 0.7*p[H_R]*(s*lift + c*drag);
+  mjtNum ubar = ua - u0;
+  *om_dot = -p[H_K1]*om + p[H_K2]*volt - p[H_KH]*tau_l;
+  *ua_dot = (-p[H_K4]*ubar*fabs(ubar) + thr)/p[H_K3];
+  *thrust = thr;
+}
+
+static void act_dot(const mjModel* m, mjData* d, int instance) {
+  Urvm* u = config(m, d, instance);
+  if (!u || !u->nthr) return;
+  const mjtNum* st = d->plugin_state + m->plugin_stateadr[instance];
+  mjtNum vf[3], af[3];
+  current(u, st, d->time, vf, af);
+  for (int k = 0; k < u->nthr; k++) {
+    const UrvmThruster* T = u->thr + k;
+    if (!u->use_thr) {
+      d->act_dot[T->adr] = d->act_dot[T->adr + 1] = 0;
+      u->thrust[k] = 0;
+      continue;
+    }
+    /* the site's world velocity from its body's com-based cvel (mj_objectVelocity, world frame) */
+    mjtNum vel[3], axis[3], rs[3];
+    int b = m->site_bodyid[T->site];
+    const mjtNum *S = d->site_xmat + 9*T->site, *cv = d->cvel + 6*b;
+    const mjtNum *ps = d->site_xpos + 3*T->site, *c = d->subtree_com + 3*m->body_rootid[b];
+    for (int i = 0; i < 3; i++) rs[i] = ps[i] - c[i];
+    cross3(vel, cv, rs);
+    for (int i = 0; i < 3; i++) vel[i] += cv[3+i];
+    for (int i = 0; i < 3; i++) axis[i] = S[3*i]*T->dir[0] + S[3*i+1]*T->dir[1] + S[3*i+2]*T->dir[2];
+    mjtNum u0 = (vel[0] - vf[0])*axis[0] + (vel[1] - vf[1])*axis[1] + (vel[2] - vf[2])*axis[2];
+    healey(T, u->rho, d->act[T->adr], d->act[T->adr + 1], d->ctrl[T->ctrl], u0,
+           d->act_dot + T->adr, d->act_dot + T->adr + 1, u->thrust + k);
+  }
+}
+
+static void compute(const mjModel* m, mjData* d, int instance, int capability_bit) {
+  if (capability_bit & mjPLUGIN_PASSIVE) passive(m, d, instance);
+  if (capability_bit & mjPLUGIN_ACTUATOR) {
+    Urvm* u = (Urvm*) d->plugin_data[instance];   /* act_dot just checked it, same stage */
+    if (!u) return;
+    for (int k = 0; k < u->nthr; k++) d->actuator_force[u->thr[k].out] = u->thrust[k];
+  }
+}
+
+static int nstate(const mjModel* m, int instance) {
+  (void) m; (void) instance;
+  return NSTATE;
+}
+
+static int init(const mjModel* m, mjData* d, int instance) {
+  char err[1024];
+  Urvm* u = (Urvm*) calloc(1, sizeof(Urvm));
+  if (!u) return -1;
+  if (urvm_parse(m, instance, u, err, sizeof(err))) {
+    /* an error, not a warning: the compiler and the Python bindings report its text */
+    urvm_free(u);
+    mju_error(URVM_PLUGIN_NAME ": %s", err);
+    return -1;
+  }
+  d->plugin_data[instance] = (uintptr_t) u;
+  /* MuJoCo does not clear plugin_state of a new data: start in still water, no external wrench */
+  memset(d->plugin_state + m->plugin_stateadr[instance], 0, NSTATE*sizeof(mjtNum));
+  return 0;
+}
+
+static void destroy(mjData* d, int instance) {
+  urvm_free((Urvm*) d->plugin_data[instance]);
+  d->plugin_data[instance] = 0;
+}
+
+/* the guard's memory travels with the data it describes */
+static void copy(mjData* dest, const mjModel* m, const mjData* src, int instance) {
+  (void) m;
+  Urvm* s = (Urvm*) src->plugin_data[instance];
+  Urvm* t = (Urvm*) dest->plugin_data[instance];
+  if (!s || !t) return;
+  memcpy(t->M_aug, s->M_aug, s->nC*sizeof(mjtNum));
+  memcpy(t->thrust, s->thrust, s->nthr*sizeof(mjtNum));
+  t->have_aug = s->have_aug;
+}
+
+/* mj_resetData keeps the inputs (current, external wrench: the environment, not the vehicle's
+ * state; init zeroes them when the data is made) and forgets the guard */
+static void reset(const mjModel* m, mjtNum* plugin_state, void* plugin_data, int instance) {
+  (void) m; (void) instance; (void) plugin_state;
+  Urvm* u = (Urvm*) plugin_data;
+  if (u) u->have_aug = u->cvalid = 0;
+}
+
+/*------------------------------------- exported helpers (ctypes) ----------------------------*/
+
+/* header version this library was compiled against (compare with mj_version()) */
+int urvm_mujoco_version(void) { return mjVERSION_HEADER; }
+
+int urvm_nstate(void) { return NSTATE; }
+int urvm_max_ramps(void) { return MAX_RAMPS; }
+
+/* Validate a compiled model's annotations for plugin instance `instance` (-1: default flags).
+ * Returns 0, or -1 with the reason in err. */
+int urvm_check(const mjModel* m, int instance, char* err, int errsz) {
+  Urvm* u = (Urvm*) calloc(1, sizeof(Urvm));
+  if (!u) return fail(err, errsz, "out of memory");
+  int rc = urvm_parse(m, instance, u, err, errsz);
+  urvm_free(u);
+  return rc;
+}
+
+/* drag wrench of the k-th annotated body at body-frame relative velocity nur (tests); -1: no drag */
+int urvm_body_drag(const mjModel* m, int k, const mjtNum nur[6], mjtNum out[6]) {
+  char err[1024];
+  Urvm* u = (Urvm*) calloc(1, sizeof(Urvm));
+  int rc = -1;
+  if (u && !urvm_parse(m, -1, u, err, sizeof(err)) && k >= 0 && k < u->nbody) {
+    const UrvmBody* B = u->bodies + k;
+    if (B->drag == DRAG_BOX) { box_drag(out, nur, B, u->rho); rc = 0; }
+    if (B->drag == DRAG_CYLINDER) { cylinder_drag(out, nur, B, u->rho, u->gl_n, u->gl_x, u->gl_w); rc = 0; }
+  }
+  urvm_free(u);
+  return rc;
+}
+
+/* Set (fn != NULL) or clear a current function on one mjData: fn(t, out) writes the world-frame
+ * [v_f; a_f] at time t. It overrides the plugin-state current of that data only (not copied by
+ * mj_copyData); for the Python backend's arbitrary current callables. Returns 0, -1 if no plugin. */
+int urvm_set_current_fn(mjData* d, int instance, void (*fn)(double, double*)) {
+  if (instance < 0 || instance >= d->nplugin) return -1;
+  Urvm* u = (Urvm*) d->plugin_data[instance];
+  if (!u) return -1;
+  u->cfn = fn;
+  u->cvalid = 0;
+  return 0;
+}
+
+/* n mj_step calls without leaving C; stops at the first step whose qacc warning fires or whose
+ * state is not finite, restores the last finite (time, qpos, qvel, act) and returns the number of
+ * good steps (n if none failed). For Plant.step: the Python loop costs more than the step. */
+int urvm_step_n(const mjModel* m, mjData* d, int n) {
+  int nq = m->nq, nv = m->nv, na = m->na;
+  mjtNum* last = (mjtNum*) malloc((1 + nq + nv + na)*sizeof(mjtNum));
+  if (!last) return -1;
+  for (int k = 0; k < n; k++) {
+    last[0] = d->time;
+    memcpy(last + 1, d->qpos, nq*sizeof(mjtNum));
+    memcpy(last + 1 + nq, d->qvel, nv*sizeof(mjtNum));
+    memcpy(last + 1 + nq + nv, d->act, na*sizeof(mjtNum));
+    int warned = d->warning[mjWARN_BADQACC].number;
+    mj_step(m, d);
+    int bad = d->warning[mjWARN_BADQACC].number != warned;
+    for (int i = 0; i < nq && !bad; i++) bad = !isfinite(d->qpos[i]);
+    for (int i = 0; i < nv && !bad; i++) bad = !isfinite(d->qvel[i]);
+    for (int i = 0; i < na && !bad; i++) bad = !isfinite(d->act[i]);
+    if (bad) {
+      d->time = last[0];
+      memcpy(d->qpos, last + 1, nq*sizeof(mjtNum));
+      memcpy(d->qvel, last + 1 + nq, nv*sizeof(mjtNum));
+      memcpy(d->act, last + 1 + nq + nv, na*sizeof(mjtNum));
+      free(last);
+      return k;
+    }
+  }
+  free(last);
+  return n;
+}
+
+/* index of this plugin's instance in a compiled model, -1 if none */
+int urvm_instance(const mjModel* m) {
+  for (int i = 0; i < m->nplugin; i++) {
+    const mjpPlugin* p = mjp_getPluginAtSlot(m->plugin[i]);
+    if (p && p->name && !strcmp(p->name, URVM_PLUGIN_NAME)) return i;
+  }
+  return -1;
+}
+
+static const char* ATTRIBUTES[] = {"added_mass", "drag", "buoyancy", "thrusters", "gauss_points"};
+
+mjPLUGIN_LIB_INIT(urvm_hydro) {
+  if (mj_version() != mjVERSION_HEADER) {
+    mju_warning(URVM_PLUGIN_NAME " was built against MuJoCo %d but runs with %d (%s); not registered. "
+                "Rebuild urvm-mj against this MuJoCo.", mjVERSION_HEADER, mj_version(), mj_versionString());
+    return;
+  }
+  mjpPlugin p;
+  mjp_defaultPlugin(&p);
+  p.name = URVM_PLUGIN_NAME;
+  p.capabilityflags = mjPLUGIN_PASSIVE | mjPLUGIN_ACTUATOR;
+  p.nattribute = sizeof(ATTRIBUTES) / sizeof(ATTRIBUTES[0]);
+  p.attributes = ATTRIBUTES;
+  p.nstate = nstate;
+  p.init = init;
+  p.destroy = destroy;
+  p.copy = copy;
+  p.reset = reset;
+  p.compute = compute;
+  p.actuator_act_dot = act_dot;
+  mjp_registerPlugin(&p);
+}

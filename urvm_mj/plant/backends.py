@@ -1,0 +1,56 @@
+"""Backend selection for ``Plant``: ``"native"`` (the urvm.hydro MuJoCo plugin, C) or ``"python"``
+(``urvm_mj.plant.layer``, the readable reference). Both read the same MJCF annotations.
+
+``resolve(None)`` picks the environment variable ``URVM_MJ_BACKEND`` when set (to run a whole test
+suite on one backend), else native when the plugin is built and matches the installed MuJoCo,
+python otherwise; ``resolve("native")`` raises with the reason when it is not available.
+"""
+import os
+
+BACKENDS = ("native", "python")
+ENV = "URVM_MJ_BACKEND"
+
+
+def native_available():
+    """(bool, reason) - whether the native plugin loads in this process."""
+    from .. import native
+    return native.available()
+
+
+def default_backend():
+    env = os.environ.get(ENV)
+    if env:
+        if env not in BACKENDS:
+            raise ValueError(f"environment variable {ENV}={env!r} must be one of {list(BACKENDS)}")
+        return env
+    return "native" if native_available()[0] else "python"
+
+
+def resolve(backend=None):
+    if backend is None:
+        backend = default_backend()
+    if backend not in BACKENDS:
+        raise ValueError(f"backend must be one of {list(BACKENDS)} (or None for the default), got {backend!r}")
+    if backend == "native":
+        ok, why = native_available()
+        if not ok:
+            raise RuntimeError(f"Plant(backend='native'): {why}")
+    return backend
+
+
+def prepare_spec(backend, spec, **flags):
+    """Before compiling: declare the plugin (native) or remove one the MJCF declares (python)."""
+    from .. import native
+    if backend == "native":
+        native.attach(spec, **flags)
+    elif any(p.plugin_name == native.PLUGIN_NAME for p in spec.plugins):
+        native.detach(spec)
+
+
+def make_layer(backend, m, d, hydro, **flags):
+    """The layer object the Plant talks to (same interface for both backends)."""
+    if backend == "native":
+        from ..native.layer import NativeLayer
+        return NativeLayer(m, d, hydro, **flags)
+    from .layer import HydroLayer
+    return HydroLayer(m, hydro, **flags)
