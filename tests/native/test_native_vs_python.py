@@ -139,8 +139,8 @@ def test_full_added_mass_matrix_agrees():
 
 
 def test_vehicle_without_arm_agrees():
-    """A lone free body: MuJoCo 4 reduces its mass-matrix pattern to the diagonal, so both layers
-    keep only the entries MuJoCo stores (see urvm_hydro.c); they must still agree."""
+    """A lone free body: MuJoCo 4 would reduce its mass-matrix pattern to the diagonal; the Plant
+    keeps the full pattern (model_io.keep_full_mass_matrix) and both layers agree on it."""
     from urvm_mj.plant.model_io import load_spec
     spec, _ = load_spec(None)
     spec.delete(spec.body("link1"))
@@ -148,5 +148,5 @@ def test_vehicle_without_arm_agrees():
         if n.name.startswith("urvm:link"):
             spec.delete(n)
     pn, pp = Plant(spec, backend="native"), Plant(spec, backend="python")
-    assert pn.model.nC == pn.model.nv          # the reduced pattern this test is about
+    assert pn.model.nM > pn.model.nv           # the full 6x6 pattern, not MuJoCo's diagonal one
     assert _worst(pn, pp, np.random.default_rng(21), 10) < 1e-12

@@ -198,8 +198,9 @@ def test_two_models_in_one_process_do_not_share_state():
     np.testing.assert_array_equal(qa, qa2)
 
 
-def test_backend_selection():
+def test_backend_selection(monkeypatch):
     from urvm_mj.plant import backends
+    monkeypatch.delenv(backends.ENV, raising=False)
     assert Plant().backend == "native"
     assert Plant(backend="python").backend == "python"
     with pytest.raises(ValueError, match="backend must be one of"):

@@ -64,3 +64,14 @@ def test_lagged_added_mass_force_diverges_where_the_exact_one_does_not(vehicle_o
     exact = Plant(vehicle_only(), thrusters=False, integrator="euler")
     exact.step(wrench=[0, 0, F, 0, 0, 0], n=20)
     assert 0 < exact.state.nu[2] < 20 * 0.001 * F / (32 + 115.8) * 1.0001
+
+
+@pytest.mark.parametrize("yaw", [0.0, np.pi / 4, 2.0])
+def test_rotated_lone_vehicle_keeps_its_added_mass_couplings(yaw, vehicle_only):
+    """At rest, a body-frame surge force gives u_dot = X / (m + X_udot) whatever the heading. MuJoCo
+    stores only the diagonal of a lone free body's mass matrix; J^T M_A J of a yawed body is not
+    diagonal in MuJoCo's world-frame coordinates, so the plant must keep the full pattern."""
+    p = Plant(vehicle_only(), thrusters=False, buoyancy=False, drag=False, gravity=False)
+    p.set_state(eta=[0, 0, 0, 0, 0, yaw])
+    acc = p.accelerations(wrench=[10.0, 0, 0, 0, 0, 0])
+    np.testing.assert_allclose(acc.nu_dot, [10.0 / (32 + 16.54), 0, 0, 0, 0, 0], atol=1e-12)

@@ -8,8 +8,9 @@ anything uses it), for every annotated body i with body-frame Jacobian J_i (6 x 
                                                    + coriolis_wrench(M_A,i, nu_r,i)      (eq 4.5)
                                                    + drag (eq 4.8-4.11) + buoyancy (eq 4.12-4.13)
 
-and the thrusters' Healey dynamics (eq 5.17-5.26) are evaluated once for all thrusters; the
-actuator callbacks hand MuJoCo their [Omega_dot, u_a_dot] (act_dot) and thrust (actuator force),
+and, in the actuation stage, the thrusters' Healey dynamics (eq 5.17-5.26) are evaluated once for
+all thrusters; the actuator callbacks hand MuJoCo their [Omega_dot, u_a_dot] (act_dot) and thrust
+(actuator force),
 so MuJoCo's own integrator (Euler or RK4) integrates the thruster states with the rigid bodies.
 
 MuJoCo callbacks are process-global: one dispatcher serves every Plant, keyed by the model's
@@ -114,6 +115,10 @@ class HydroLayer:
         _LAYERS[m._address] = self
         self._model_ref = m
 
+    def callbacks(self):
+        """Context in which MuJoCo calls may run on this model (installs the Python dispatcher)."""
+        return callbacks()
+
     def cache(self, d):
         c = self._caches.get(d._address)
         if c is None:
@@ -191,7 +196,6 @@ class HydroLayer:
             if d.nefc:
                 mujoco.mj_projectConstraint(m, d)
             c.M_aug = d.M.copy()
-        self._thruster_stage(m, d, c, flow[0])
 
     def _thruster_stage(self, m, d, c, v_f):
         if not self.spec.thrusters:
@@ -215,6 +219,12 @@ class HydroLayer:
 
     def act_dyn(self, d, i):
         c = self.cache(d)
+        if i == self._thr_act[0]:
+            # All thrusters at once, in the actuation stage (MuJoCo calls the dynamics callback of
+            # every actuator before any bias callback), so a re-run from mjSTAGE_VEL after a change
+            # of act or ctrl (finite differences) sees fresh thrust.
+            m = self._model_ref
+            self._thruster_stage(m, d, c, self.current(d.time)[0])
         adr = self._thr_adr[self._actuator_to_thruster[i]]
         d.act_dot[adr:adr + 2] = c.act_dot[adr:adr + 2]
         return float(c.act_dot[adr])

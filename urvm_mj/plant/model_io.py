@@ -3,6 +3,7 @@ import os
 from pathlib import Path
 
 import mujoco
+import numpy as np
 
 from .. import mjcf as _mjcf
 
@@ -46,3 +47,29 @@ def compile_spec(spec: mujoco.MjSpec, source: str) -> mujoco.MjModel:
         return spec.compile()
     except Exception as e:
         raise ValueError(f"{source}: MuJoCo could not compile the model: {e}") from None
+
+
+def keep_full_mass_matrix(spec: mujoco.MjSpec, m: mujoco.MjModel, body_ids, source: str):
+    """Recompile so that no body carrying added mass is a MuJoCo "simple" body, or None if none is.
+
+    MuJoCo stores only the diagonal of the mass matrix for a simple body (a lone free body whose
+    inertia frame is its body frame); J^T M_A J of a rotated body has off-diagonal terms there,
+    which would be dropped. Turning the inertia frame half a turn about its first principal axis
+    leaves the inertia tensor unchanged and makes MuJoCo keep the full pattern.
+    """
+    simple = [b for b in body_ids if m.body_simple[b]]
+    if not simple:
+        return None
+    half_turn = np.array([0.0, 1.0, 0.0, 0.0])
+    for b in simple:
+        body = spec.body(m.body(b).name)
+        q = np.zeros(4)
+        mujoco.mju_mulQuat(q, m.body_iquat[b], half_turn)
+        body.explicitinertial = True
+        body.mass = float(m.body_mass[b])
+        body.ipos = m.body_ipos[b].copy()
+        body.iquat = q
+        body.inertia = m.body_inertia[b].copy()
+    out = compile_spec(spec, source)
+    assert not any(out.body_simple[b] for b in simple)
+    return out

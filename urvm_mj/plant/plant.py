@@ -10,8 +10,7 @@ from ..state import State, euler_to_quat, quat_to_rotation, rotation_to_euler
 from ..thrusters import thruster_map
 from .annotations import parse
 from . import backends
-from .layer import callbacks
-from .model_io import compile_spec, load_spec, weld_vehicle
+from .model_io import compile_spec, keep_full_mass_matrix, load_spec, weld_vehicle
 
 INTEGRATORS = {"rk4": mujoco.mjtIntegrator.mjINT_RK4, "euler": mujoco.mjtIntegrator.mjINT_EULER,
                "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST}
@@ -81,6 +80,9 @@ class Plant:
         flags = dict(added_mass=added_mass, drag=drag, buoyancy=buoyancy, thrusters=thrusters)
         backends.prepare_spec(self.backend, spec, **flags)
         m = compile_spec(spec, source)
+        hydro = parse(m, source)
+        wet = [bh.body_id for bh in hydro.bodies if added_mass and np.any(bh.added_mass)]
+        m = keep_full_mass_matrix(spec, m, wet, source) or m
         m.opt.timestep = timestep
         m.opt.integrator = INTEGRATORS[integrator]
         m.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_AUTORESET   # a NaN must surface, not reset
@@ -109,7 +111,7 @@ class Plant:
         self._hydro_of = {bh.body_id: bh for bh in h.bodies}
         self._rigid = {b: rigid_inertia(m, b) for b in range(1, m.nbody)}
         self.set_current(current)
-        with callbacks():
+        with self.layer.callbacks():
             mujoco.mj_forward(m, self.data)
 
     # -- description ------------------------------------------------------------------------
@@ -196,7 +198,7 @@ class Plant:
             d.act[self._thr_adr] = vals["omega"]
         if "ua" in vals:
             d.act[self._thr_adr + 1] = vals["ua"]
-        with callbacks():
+        with self.layer.callbacks():
             mujoco.mj_forward(self.model, d)
 
     def reset(self):
@@ -204,7 +206,7 @@ class Plant:
         self.layer.forget(self.data)
         mujoco.mj_resetData(self.model, self.data)
         self._inputs = (np.zeros(self.n_joints), np.zeros(self.n_thrusters), np.zeros(6))
-        with callbacks():
+        with self.layer.callbacks():
             mujoco.mj_forward(self.model, self.data)
 
     def set_current(self, current):
@@ -235,8 +237,14 @@ class Plant:
         self._apply_inputs(tau, voltage, wrench)
         m, d = self.model, self.data
         bad = mujoco.mjtWarning.mjWARN_BADQACC
-        with callbacks(), np.errstate(all="ignore"):   # divergence is reported below, not as warnings
-            self._step_n(m, d, int(n), bad)
+        with self.layer.callbacks(), np.errstate(all="ignore"):   # divergence is reported, not warned
+            if self.backend == "native":
+                good = self.layer.step_n(m, d, int(n))   # the n steps in C; stops at a non-finite one
+                if good < n:
+                    raise SimulationDiverged(d.time + m.opt.timestep, self.state,
+                                             "non-finite accelerations or state")
+            else:
+                self._step_n(m, d, int(n), bad)
         return self.state
 
     def _step_n(self, m, d, n, bad):
@@ -254,7 +262,7 @@ class Plant:
     def forward(self, tau=None, voltage=None, wrench=None):
         """Evaluate MuJoCo's forward dynamics at the current state with these inputs (no advance)."""
         self._apply_inputs(tau, voltage, wrench)
-        with callbacks():
+        with self.layer.callbacks():
             mujoco.mj_forward(self.model, self.data)
         if not np.all(np.isfinite(self.data.qacc)):
             raise SimulationDiverged(self.data.time, self.state, "non-finite accelerations")
