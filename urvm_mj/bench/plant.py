@@ -1,10 +1,11 @@
 """Plant speed: steps/s and real-time factor, dry MuJoCo vs the full layer, Euler and RK4.
 
 Rows per integrator, measured interleaved in one run (best of N repeats):
-  python   Plant.step with the Python layer (numpy callbacks)
-  native   Plant.step with the urvm.hydro plugin (Python loop around mj_step)
-  engine   mj_step on the native plant's model, no Python in the loop: the plugin's own cost
-  x dry    ratio to mj_step on the dry model (same MJCF, no fluid, no thrusters), same run
+  python   Plant.step(n=N) with the Python layer (numpy callbacks)
+  native   Plant.step(n=N) with the urvm.hydro plugin (the N steps run in C, checked for divergence)
+  engine   mj_step on the native plant's model called from a Python loop, like the dry row:
+           the plugin's own cost against the same loop on the dry model
+  x dry    ratio to mj_step on the dry model (same MJCF, no fluid, no thrusters, Python loop), same run
 and the multi-threaded mujoco.rollout throughput of the native model (steps/s over all threads).
 """
 import time

@@ -60,7 +60,7 @@ def _open():
         built = f"MuJoCo {want.group(1)}" if want else "another MuJoCo"
         raise NativeUnavailable(f"cannot load {path}: {e}. It was built against {built}, but mujoco "
                                 f"{mujoco.__version__} is installed: install the MuJoCo urvm-mj pins "
-                                f"(mujoco>=4.0.1,<4.1), or rebuild urvm-mj against this one "
+                                f"(mujoco==4.0.1), or rebuild urvm-mj against this one "
                                 f"(pip install --force-reinstall --no-deps --no-build-isolation .), "
                                 f"or use Plant(backend='python')") from None
     built = lib.urvm_mujoco_version()
