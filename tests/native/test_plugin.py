@@ -258,3 +258,33 @@ def test_step_n_equals_mj_step_loop_and_stops_at_divergence():
     assert k < 100
     assert np.all(np.isfinite(b.data.qpos)) and np.all(np.isfinite(b.data.act))
     assert b.data.time == pytest.approx(a.data.time + k * b.timestep)
+
+
+def test_c_drag_equals_the_python_force_law_over_wide_velocities():
+    """The plugin's strip drag (box and cylinders) against urvm_mj.hydro at random relative
+    velocities spanning 1e-3..10 m/s and rad/s (small velocities alone hid a one-piece/two-piece
+    quadrature mismatch of 4e-8 once)."""
+    import ctypes
+    import urvm_mj.native as native
+    from urvm_mj.hydro import box_drag, cylinder_drag
+    from urvm_mj.plant.annotations import BoxDrag
+    p = Plant(backend="native")
+    lib = native.load()
+    lib.urvm_body_drag.argtypes = (ctypes.c_void_p, ctypes.c_int, ctypes.POINTER(ctypes.c_double),
+                                   ctypes.POINTER(ctypes.c_double))
+    dp = ctypes.POINTER(ctypes.c_double)
+    rng = np.random.default_rng(0)
+    worst = 0.0
+    for k, bh in enumerate(p.hydro.bodies):
+        g = bh.drag
+        for _ in range(500):
+            nu = rng.normal(0, 1, 6) * rng.choice([1e-3, 1.0, 10.0], 6)
+            out = np.zeros(6)
+            assert lib.urvm_body_drag(ctypes.c_void_p(p.model._address), k, nu.ctypes.data_as(dp),
+                                      out.ctypes.data_as(dp)) == 0
+            if isinstance(g, BoxDrag):
+                ref = box_drag(nu, g.size, g.area, g.coef, g.rot_coef, p.hydro.density)
+            else:
+                ref = cylinder_drag(nu, g.center, g.axis, g.half_length, g.radius, g.coef, p.hydro.density)
+            worst = max(worst, np.linalg.norm(out - ref) / np.linalg.norm(ref))
+    assert worst < 1e-12

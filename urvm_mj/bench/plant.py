@@ -5,7 +5,8 @@ Rows per integrator, measured interleaved in one run (best of N repeats):
   native   Plant.step(n=N) with the urvm.hydro plugin (the N steps run in C, checked for divergence)
   engine   mj_step on the native plant's model called from a Python loop, like the dry row:
            the plugin's own cost against the same loop on the dry model
-  x dry    ratio to mj_step on the dry model (same MJCF, no fluid, no thrusters, Python loop), same run
+  x dry    ratio to mj_step on the dry model (same MJCF, no fluid, no thrusters, Python loop), same run;
+           dry, native and engine alternate (best of max(repeats, 15)) so their ratios see the same load
 and the multi-threaded mujoco.rollout throughput of the native model (steps/s over all threads).
 """
 import time
@@ -15,6 +16,9 @@ import numpy as np
 from mujoco import rollout
 
 from ..plant import Plant, backends
+
+
+FAST_REPEATS = 15   # best of at least this many for the rows that take milliseconds
 
 
 def add_arguments(p):
@@ -70,7 +74,11 @@ def run(args):
         if native_ok:
             m = plants["native"].model
             fns["engine"] = _raw(m, mujoco.MjData(m), volt)
-        t = _interleaved(fns, args.steps, args.repeats)
+        # the fast rows (dry, native, engine) alternate among themselves, many times, so that their
+        # ratios see the same machine load; the slow python row is timed apart
+        slow = {k: fns.pop(k) for k in ("python",)}
+        t = _interleaved(fns, args.steps, max(args.repeats, FAST_REPEATS))
+        t.update(_interleaved(slow, args.steps, args.repeats))
         dt = ref.timestep
         for name in ("python", "native", "engine"):
             if name not in t:

@@ -5,7 +5,8 @@
  *
  *   passive stage (mj_passive, after M is built and factorised, before anything uses it), for
  *   every annotated body i with body-frame Jacobian J_i (6 x nv, Fossen order [lin; ang]):
- *     d->M         += J_i^T M_A,i J_i      exact added mass (thesis eq 4.5), then mj_factorM
+ *     d->M         += J_i^T M_A,i J_i      exact added mass (thesis eq 4.5), then refactorised
+ *                                          (MuJoCo's elimination, unrolled for a small dense M)
  *     qfrc_passive += J_i^T f_i            f_i = -M_A,i (Jdot_i qvel + relative acc. bias)
  *                                                + coriolis (eq 4.5) + drag (eq 4.8-4.11)
  *                                                + buoyancy and Froude-Krylov (eq 4.12-4.13)
@@ -16,7 +17,8 @@
  *
  * Both sums over bodies are evaluated the way MuJoCo's composite-rigid-body algorithm builds M:
  * each body's wrench and added-mass inertia are taken to world-frame spatial (com-based)
- * coordinates, summed up the tree, and projected on the dofs' cdof (see passive()).
+ * coordinates, summed up the tree, and projected on the dofs' cdof (see passive()). A free
+ * joint's translational cdof is a world unit vector, so its products are picks.
  *
  * Per-mjData inputs live in plugin_state (so mj_copyData, mj_getState/mj_setState with
  * mjSTATE_PLUGIN and mujoco.rollout carry them): the external wrench and the current as
@@ -38,6 +40,12 @@
 #include <mujoco/mujoco.h>
 
 #define URVM_PLUGIN_NAME "urvm.hydro"
+
+#if defined(__GNUC__) || defined(__clang__)
+#define ALWAYS_INLINE static inline __attribute__((always_inline))
+#else
+#define ALWAYS_INLINE static inline
+#endif
 
 /* plugin_state layout */
 enum {
@@ -85,6 +93,8 @@ typedef struct {
   /* scratch */
   int nv, nC;
   int nb;
+  int dense;                /* M's pattern is the full lower triangle (factor_dense applies) */
+  int nwet0, *wet0;         /* bodies with no annotation of their own: Ic starts at zero */
   mjtNum *Fc, *Ic, *acc0;   /* per body: spatial force, inertia, bias acceleration (com-based) */
   mjtNum *M_aug, *thrust;
   int have_aug;
@@ -97,7 +107,11 @@ typedef struct {
   const mjModel* model;
   mjtNum* numeric;
   int nnumeric;
-  int nwalk, *mpos;         /* (dof, ancestor) pairs -> index in d->M or -1 */
+  int nwalk, *mpos;         /* (dof, ancestor) pairs with an entry in d->M: its index */
+  int *manc, *mstart;       /* per pair: 6 x the ancestor dof (its cdof), or -1 - k for the k-th
+                             * translational dof of a free joint; first pair of each dof */
+  int* dtrans;              /* k for the k-th translational dof of a free joint, else -1: its
+                             * cdof is the world unit vector [0; e_k], a pick instead of a product */
 } Urvm;
 
 static void gauss_legendre(int n, mjtNum* x, mjtNum* w);
@@ -393,6 +407,7 @@ static void urvm_free(Urvm* u) {
   free(u->bodies); free(u->thr);
   free(u->Fc); free(u->Ic); free(u->acc0);
   free(u->M_aug); free(u->thrust); free(u->numeric); free(u->mpos);
+  free(u->manc); free(u->mstart); free(u->dtrans); free(u->wet0);
   free(u);
 }
 
@@ -517,20 +532,38 @@ static int urvm_parse(const mjModel* m, int instance, Urvm* u, char* err, int n)
   if (u->vehicle < 0) return fail(err, n, "no body below the world; nothing to simulate");
 
   /* where J^T M_A J goes: for dof j and each of its ancestors i (walking dof_parentid from j),
-   * the index of entry (j, i) in MuJoCo's sparse M, or -1 where MuJoCo's reduced pattern has no
-   * entry (a lone simple free body: its translational dofs are decoupled in M). Those couplings
+   * the index of entry (j, i) in MuJoCo's sparse M; pairs where MuJoCo's reduced pattern has no
+   * entry (a lone simple free body: its translational dofs are decoupled in M) are left out. Those couplings
    * are dropped, as layer.py does; they vanish while the body's axes are aligned with the world. */
   u->nwalk = 0;
   for (int j = 0; j < m->nv; j++) for (int i = j; i >= 0; i = m->dof_parentid[i]) u->nwalk++;
   u->mpos = (int*) malloc((u->nwalk + 1)*sizeof(int));
-  if (!u->mpos) return fail(err, n, "out of memory");
+  u->manc = (int*) malloc((u->nwalk + 1)*sizeof(int));
+  u->mstart = (int*) malloc((m->nv + 1)*sizeof(int));
+  u->dtrans = (int*) malloc((m->nv + 1)*sizeof(int));
+  if (!u->mpos || !u->manc || !u->mstart || !u->dtrans) return fail(err, n, "out of memory");
+  for (int j = 0; j < m->nv; j++) {
+    int jn = m->dof_jntid[j];
+    u->dtrans[j] = m->jnt_type[jn] == mjJNT_FREE && j - m->jnt_dofadr[jn] < 3 ? j - m->jnt_dofadr[jn] : -1;
+  }
   for (int j = 0, q = 0; j < m->nv; j++) {
-    for (int i = j; i >= 0; i = m->dof_parentid[i], q++) {
-      u->mpos[q] = -1;
+    u->mstart[j] = q;
+    for (int i = j; i >= 0; i = m->dof_parentid[i]) {
+      int pos = -1;
       for (int e = m->M_rowadr[j]; e < m->M_rowadr[j] + m->M_rownnz[j]; e++) {
-        if (m->M_colind[e] == i) u->mpos[q] = e;
+        if (m->M_colind[e] == i) pos = e;
       }
+      if (pos < 0) continue;
+      u->mpos[q] = pos;
+      u->manc[q++] = u->dtrans[i] >= 0 ? -1 - u->dtrans[i] : 6*i;
     }
+    u->mstart[j+1] = q;
+  }
+
+  u->dense = m->nC == m->nv*(m->nv + 1)/2;
+  for (int j = 0; j < m->nv && u->dense; j++) {
+    u->dense = m->M_rowadr[j] == j*(j + 1)/2 && m->M_rownnz[j] == j + 1;
+    for (int i = 0; i <= j && u->dense; i++) u->dense = m->M_colind[m->M_rowadr[j] + i] == i;
   }
   u->model = m;
   u->nnumeric = m->nnumericdata;
@@ -547,6 +580,14 @@ static int urvm_parse(const mjModel* m, int instance, Urvm* u, char* err, int n)
   u->M_aug = (mjtNum*) calloc(nC + 1, sizeof(mjtNum));
   u->thrust = (mjtNum*) calloc(u->nthr + 1, sizeof(mjtNum));
   if (!u->Fc || !u->Ic || !u->acc0 || !u->M_aug || !u->thrust) return fail(err, n, "out of memory");
+  u->wet0 = (int*) malloc((m->nbody + 1)*sizeof(int));
+  if (!u->wet0) return fail(err, n, "out of memory");
+  u->nwet0 = 0;
+  for (int b = 0; b < m->nbody; b++) {
+    int own = 0;
+    for (int k = 0; k < u->nbody; k++) own |= u->bodies[k].body == b;
+    if (!own) u->wet0[u->nwet0++] = b;
+  }
   u->have_aug = 0;
   return 0;
 }
@@ -639,79 +680,78 @@ static void gauss_legendre(int n, mjtNum* x, mjtNum* w) {
   if (n % 2) x[n/2] = 0;
 }
 
-/* cylinder normal-flow strip drag (eq 4.11), split at the speed minimum, about the body origin */
+/* x[0] + ... + x[15] by pairwise halving (fixed-size elementwise steps: vectorised; a fixed order) */
+static inline mjtNum sum16(const mjtNum* restrict x) {
+  mjtNum a[8];
+  for (int i = 0; i < 8; i++) a[i] = x[i] + x[i+8];
+  for (int i = 0; i < 4; i++) a[i] += a[i+4];
+  return (a[0] + a[2]) + (a[1] + a[3]);
+}
+
+/* On [lo, hi]: S_p += sum_q w_q l_q^p |v_n(l_q)| (p = 0, 1, 2), Gauss-Legendre, with
+ * |v_n(l)|^2 = bb (l - lmin)^2 + d2 (lmin the speed minimum, d2 >= 0 the squared minimum speed: a
+ * sum of two non-negative terms, so no cancellation near the minimum). An elementwise loop, then
+ * pairwise sums of blocks of 16 (zero-padded): vectorised, and the same result on every run. */
+static inline void cyl_moments(mjtNum S[3], mjtNum lo, mjtNum hi, mjtNum bb, mjtNum lmin, mjtNum d2,
+                               int n, const mjtNum* restrict x, const mjtNum* restrict w) {
+  mjtNum half = 0.5*(hi - lo), mid = 0.5*(hi + lo);
+  mjtNum P0[MAX_GAUSS], P1[MAX_GAUSS], P2[MAX_GAUSS];
+  if (n > MAX_GAUSS) n = MAX_GAUSS;        /* parse() guarantees it; tells the compiler */
+  for (int q = 0; q < n; q++) {
+    mjtNum l = mid + half*x[q], t = l - lmin;
+    mjtNum dn = sqrt(bb*(t*t) + d2)*w[q], ldn = l*dn;
+    P0[q] = dn; P1[q] = ldn; P2[q] = l*ldn;
+  }
+  int nb = (n + 15)/16;
+  for (int q = n; q < 16*nb; q++) P0[q] = P1[q] = P2[q] = 0;
+  mjtNum s0 = 0, s1 = 0, s2 = 0;
+  for (int k = 0; k < nb; k++) {
+    s0 += sum16(P0 + 16*k); s1 += sum16(P1 + 16*k); s2 += sum16(P2 + 16*k);
+  }
+  S[0] += half*s0;
+  S[1] += half*s1;
+  S[2] += half*s2;
+}
+
+/* cylinder normal-flow strip drag (eq 4.11), about the body origin, as urvm_mj.hydro.cylinder_drag:
+ * v_n(l) = alpha + l beta, two Gauss-Legendre pieces split at the speed minimum l* when it lies
+ * inside (else at the middle). With S_p = int l^p |v_n| dl: int |v_n| v_n = alpha S0 + beta S1 and
+ * int l |v_n| v_n = alpha S1 + beta S2 - three scalar quadratures instead of six. */
 static void cylinder_drag(mjtNum f[6], const mjtNum nur[6], const UrvmBody* B, mjtNum rho,
                           int gl_n, const mjtNum* gl_x, const mjtNum* gl_w) {
   const mjtNum *v = nur, *w = nur + 3, *e = B->axis, *c = B->center;
-  mjtNum wc[3], a[3], b[3], alpha[3], beta[3];
+  mjtNum wc[3], a[3], b[3], alpha[3], beta[3], perp[3];
   cross3(wc, w, c);
   for (int i = 0; i < 3; i++) a[i] = v[i] + wc[i];
   cross3(b, w, e);
   mjtNum ae = a[0]*e[0] + a[1]*e[1] + a[2]*e[2], be = b[0]*e[0] + b[1]*e[1] + b[2]*e[2];
   for (int i = 0; i < 3; i++) { alpha[i] = a[i] - ae*e[i]; beta[i] = b[i] - be*e[i]; }
   mjtNum bb = beta[0]*beta[0] + beta[1]*beta[1] + beta[2]*beta[2];
-  mjtNum h = B->half, cuts[3] = {-h, h, h};
-  int ncut = 2;
-  if (bb > 0) {
-    mjtNum ls = -(alpha[0]*beta[0] + alpha[1]*beta[1] + alpha[2]*beta[2]) / bb;
-    if (-h < ls && ls < h) { cuts[1] = ls; ncut = 3; }
+  mjtNum h = B->half, lmin = bb > 0 ? -(alpha[0]*beta[0] + alpha[1]*beta[1] + alpha[2]*beta[2]) / bb : 0;
+  mjtNum cut = (-h < lmin && lmin < h) ? lmin : 0;
+  for (int i = 0; i < 3; i++) perp[i] = alpha[i] + lmin*beta[i];
+  mjtNum d2 = perp[0]*perp[0] + perp[1]*perp[1] + perp[2]*perp[2];
+  mjtNum S[3] = {0, 0, 0};
+  if (gl_n == DEFAULT_GAUSS) {             /* the constant trip count lets the compiler unroll */
+    cyl_moments(S, -h, cut, bb, lmin, d2, DEFAULT_GAUSS, gl_x, gl_w);
+    cyl_moments(S, cut, h, bb, lmin, d2, DEFAULT_GAUSS, gl_x, gl_w);
+  } else {
+    cyl_moments(S, -h, cut, bb, lmin, d2, gl_n, gl_x, gl_w);
+    cyl_moments(S, cut, h, bb, lmin, d2, gl_n, gl_x, gl_w);
   }
-  mjtNum force[3] = {0, 0, 0}, first[3] = {0, 0, 0};
-  for (int s = 0; s + 1 < ncut; s++) {
-    mjtNum lo = cuts[s], hi = cuts[s+1], half = 0.5*(hi - lo), mid = 0.5*(hi + lo);
-    mjtNum L[MAX_GAUSS], V0[MAX_GAUSS], V1[MAX_GAUSS], V2[MAX_GAUSS], DN[MAX_GAUSS];
-    for (int q = 0; q < gl_n; q++) {      /* straight-line loops: the compiler vectorises them */
-      L[q] = mid + half*gl_x[q];
-      V0[q] = alpha[0] + L[q]*beta[0];
-      V1[q] = alpha[1] + L[q]*beta[1];
-      V2[q] = alpha[2] + L[q]*beta[2];
-    }
-    for (int q = 0; q < gl_n; q++) DN[q] = sqrt(V0[q]*V0[q] + V1[q]*V1[q] + V2[q]*V2[q]) * (gl_w[q]*half);
-    mjtNum acc[2][6] = {{0}};              /* two partial sums: shorter add chains */
-    for (int q = 0; q < gl_n; q++) {
-      mjtNum* a = acc[q & 1];
-      mjtNum f0 = V0[q]*DN[q], f1 = V1[q]*DN[q], f2 = V2[q]*DN[q];
-      a[0] += f0; a[1] += f1; a[2] += f2;
-      a[3] += f0*L[q]; a[4] += f1*L[q]; a[5] += f2*L[q];
-    }
-    for (int i = 0; i < 3; i++) { force[i] += acc[0][i] + acc[1][i]; first[i] += acc[0][3+i] + acc[1][3+i]; }
+  mjtNum k = -0.5*rho*B->ccoef*2.0*B->radius, force[3], first[3], mo1[3], mo2[3];
+  for (int i = 0; i < 3; i++) {
+    force[i] = k*(alpha[i]*S[0] + beta[i]*S[1]);
+    first[i] = k*(alpha[i]*S[1] + beta[i]*S[2]);
   }
-  mjtNum k = -0.5*rho*B->ccoef*2.0*B->radius, m1[3], m2[3];
-  for (int i = 0; i < 3; i++) { force[i] *= k; first[i] *= k; }
-  cross3(m1, c, force);
-  cross3(m2, e, first);
-  for (int i = 0; i < 3; i++) { f[i] = force[i]; f[3+i] = m1[i] + m2[i]; }
-}
-
-/* Body-frame velocity nu of body b's frame origin and (if bias) Jdot qvel in body coordinates (the
- * body-frame acceleration at zero qacc, layer.py's body_bias), from MuJoCo's com-based spatial
- * quantities at c = subtree com of b's tree (ang; lin): with r = origin - c,
- *   nu = R^T [v_c + w x r; w]   (cvel),   Jdot qvel = R^T [a0 + alpha0 x r; alpha0]
- * where (alpha0, a0) = sum over b's chain of cdof_dot qvel (acc0, accumulated down the tree);
- * the w x v terms of mj_jacDot and of the body-frame derivative cancel exactly. */
-static const mjtNum* body_kin(const mjModel* m, const mjData* d, const Urvm* u, int b, mjtNum r[3],
-                              mjtNum nu[6], mjtNum* bias) {
-  const mjtNum *R = d->xmat + 9*b, *p = d->xpos + 3*b, *c = d->subtree_com + 3*m->body_rootid[b];
-  const mjtNum* cv = d->cvel + 6*b;
-  mjtNum t[3];
-  for (int i = 0; i < 3; i++) r[i] = p[i] - c[i];
-  cross3(t, cv, r);
-  for (int i = 0; i < 3; i++) t[i] += cv[3+i];
-  mat3T_vec(nu, R, t);
-  mat3T_vec(nu + 3, R, cv);
-  if (bias) {
-    const mjtNum* a0 = u->acc0 + 6*b;
-    cross3(t, a0, r);
-    for (int i = 0; i < 3; i++) t[i] += a0[3+i];
-    mat3T_vec(bias, R, t);
-    mat3T_vec(bias + 3, R, a0);
-  }
-  return R;
+  cross3(mo1, c, force);
+  cross3(mo2, e, first);
+  for (int i = 0; i < 3; i++) { f[i] = force[i]; f[3+i] = mo1[i] + mo2[i]; }
 }
 
 /* a body-frame wrench f = [force; moment at the origin] as a world spatial force [torque; force]
- * at c, added to Fc */
-static void add_wrench(mjtNum Fc[6], const mjtNum R[9], const mjtNum r[3], const mjtNum f[6]) {
+ * at c (r = origin - c), added to Fc */
+static inline void add_wrench(mjtNum Fc[6], const mjtNum R[9], const mjtNum r[3], const mjtNum f[6]) {
   mjtNum F[3], T[3], rF[3];
   for (int i = 0; i < 3; i++) {
     F[i] = R[3*i]*f[0] + R[3*i+1]*f[1] + R[3*i+2]*f[2];
@@ -721,10 +761,40 @@ static void add_wrench(mjtNum Fc[6], const mjtNum R[9], const mjtNum r[3], const
   for (int i = 0; i < 3; i++) { Fc[i] += T[i] + rF[i]; Fc[3+i] += F[i]; }
 }
 
-/* I += X^T M_A X: the body's added mass as a com-based spatial inertia ((ang; lin) at c, world),
+/* I = X^T M_A X: the body's added mass as a com-based spatial inertia ((ang; lin) at c, world),
  * X the map from com-based spatial velocity to the body-frame nu: nu_lin = R^T (v - r x w),
  * nu_ang = R^T w */
-static void add_inertia(mjtNum I[36], const mjtNum R[9], const mjtNum r[3], const mjtNum MA[36], int diag) {
+static void set_inertia(mjtNum I[36], const mjtNum R[9], const mjtNum r[3], const mjtNum MA[36], int diag) {
+  if (diag) {
+    /* M_A = diag(Dl, Da): with Q = R Dl R^T, W = R Da R^T and S = [r]x Q,
+     * I = [[W + S [r]x^T, S], [S^T, Q]] (row i of S [r]x^T is r x row i of S; symmetric) */
+    const mjtNum l0 = MA[0], l1 = MA[7], l2 = MA[14], a0 = MA[21], a1 = MA[28], a2 = MA[35];
+    mjtNum Q[9], W[9], S[9];
+    for (int i = 0; i < 3; i++) {
+      const mjtNum* Ri = R + 3*i;
+      mjtNum x0 = l0*Ri[0], x1 = l1*Ri[1], x2 = l2*Ri[2], y0 = a0*Ri[0], y1 = a1*Ri[1], y2 = a2*Ri[2];
+      for (int j = 0; j <= i; j++) {
+        const mjtNum* Rj = R + 3*j;
+        Q[3*i+j] = Q[3*j+i] = x0*Rj[0] + x1*Rj[1] + x2*Rj[2];
+        W[3*i+j] = W[3*j+i] = y0*Rj[0] + y1*Rj[1] + y2*Rj[2];
+      }
+    }
+    for (int j = 0; j < 3; j++) {
+      S[j]   = r[1]*Q[6+j] - r[2]*Q[3+j];
+      S[3+j] = r[2]*Q[j]   - r[0]*Q[6+j];
+      S[6+j] = r[0]*Q[3+j] - r[1]*Q[j];
+    }
+    for (int i = 0; i < 3; i++) {
+      const mjtNum* Si = S + 3*i;
+      mjtNum ww[3] = {r[1]*Si[2] - r[2]*Si[1], r[2]*Si[0] - r[0]*Si[2], r[0]*Si[1] - r[1]*Si[0]};
+      for (int j = 0; j <= i; j++) I[6*i + j] = I[6*j + i] = W[3*i + j] + ww[j];
+      for (int j = 0; j < 3; j++) {
+        I[6*i + 3 + j] = I[6*(3+j) + i] = Si[j];
+        I[6*(3+i) + 3 + j] = Q[3*i + j];
+      }
+    }
+    return;
+  }
   mjtNum X[36] = {0}, Y[36];
   for (int i = 0; i < 3; i++) {
     for (int j = 0; j < 3; j++) {
@@ -738,46 +808,24 @@ static void add_inertia(mjtNum I[36], const mjtNum R[9], const mjtNum r[3], cons
     cross3(row, r, a);
     for (int j = 0; j < 3; j++) X[6*i + j] = row[j];
   }
-  if (diag) {
-    /* X = [[P, R^T], [R^T, 0]], M_A = diag(Dl, Da): I = [[P^T Dl P + R Da R^T, P^T Dl R^T],
-     * [R Dl P, R Dl R^T]] - a quarter of the products of the dense form */
-    mjtNum DP[9], DR[9];
-    for (int i = 0; i < 3; i++) {
-      for (int j = 0; j < 3; j++) {
-        DP[3*i + j] = MA[7*i]*X[6*i + j];           /* Dl P */
-        DR[3*i + j] = MA[7*i]*X[6*i + 3 + j];       /* Dl R^T */
-      }
-    }
-    for (int i = 0; i < 3; i++) {
-      for (int j = 0; j < 3; j++) {
-        mjtNum ww = 0, wv = 0, vv = 0;
-        for (int k = 0; k < 3; k++) {
-          ww += X[6*k + i]*DP[3*k + j] + X[6*(3+k) + i]*MA[7*(3+k)]*X[6*(3+k) + j];
-          wv += X[6*k + i]*DR[3*k + j];
-          vv += X[6*k + 3 + i]*DR[3*k + j];
-        }
-        I[6*i + j] += ww;
-        I[6*i + 3 + j] += wv;
-        I[6*(3+j) + i] += wv;
-        I[6*(3+i) + 3 + j] += vv;
-      }
-    }
-    return;
-  } else {
-    for (int i = 0; i < 6; i++) for (int j = 0; j < 6; j++) {
-      mjtNum s = 0;
-      for (int k = 0; k < 6; k++) s += MA[6*i + k]*X[6*k + j];
-      Y[6*i + j] = s;
-    }
+  for (int i = 0; i < 6; i++) for (int j = 0; j < 6; j++) {
+    mjtNum s = 0;
+    for (int k = 0; k < 6; k++) s += MA[6*i + k]*X[6*k + j];
+    Y[6*i + j] = s;
   }
   for (int i = 0; i < 6; i++) {
     for (int j = 0; j <= i; j++) {
       mjtNum s = 0;
       for (int k = 0; k < 6; k++) s += X[6*k + i]*Y[6*k + j];
-      I[6*i + j] += s;
-      if (j < i) I[6*j + i] += s;
+      I[6*i + j] = I[6*j + i] = s;
     }
   }
+}
+
+/* F = I v for a symmetric 6x6 I, as a sum of its columns (contiguous: vectorised) */
+static inline void sym6_vec(mjtNum F[6], const mjtNum* restrict I, const mjtNum* restrict v) {
+  for (int i = 0; i < 6; i++) F[i] = I[i]*v[0];
+  for (int j = 1; j < 6; j++) for (int i = 0; i < 6; i++) F[i] += I[6*j + i]*v[j];
 }
 
 /* This data's configuration for model m, re-read when the data is stepped with another model. */
@@ -803,16 +851,68 @@ static Urvm* config(const mjModel* m, mjData* d, int instance) {
 
 /*------------------------------------- plugin callbacks -------------------------------------*/
 
+/* MuJoCo's reverse L^T D L elimination (mj_factorI) of a dense lower triangle stored by rows, in
+ * place; 0, or -1 at a pivot below mjMINVAL. Inlined with a constant nv, the compiler unrolls it. */
+ALWAYS_INLINE int ldl_dense(mjtNum* restrict L, mjtNum* restrict dinv, int nv) {
+#pragma GCC unroll 16
+  for (int k = nv - 1; k >= 0; k--) {
+    mjtNum* Lk = L + k*(k + 1)/2;
+    if (!(Lk[k] >= mjMINVAL)) return -1;
+    mjtNum invD = 1 / Lk[k];
+    dinv[k] = invD;
+#pragma GCC unroll 16
+    for (int i = k - 1; i >= 0; i--) {
+      mjtNum scl = -Lk[i]*invD, *Li = L + i*(i + 1)/2;
+#pragma GCC unroll 16
+      for (int c = 0; c <= i; c++) Li[c] += Lk[c]*scl;
+    }
+    for (int c = 0; c < k; c++) Lk[c] *= invD;
+  }
+  return 0;
+}
+
+/* mj_factorM when M is a dense lower triangle of a small model (a free vehicle with a serial arm
+ * of up to 6 joints): the same operations in the same order as MuJoCo, so the same bits, without
+ * the sparse bookkeeping. Returns -1 (mj_factorM then does it, with its clamp and warning) for
+ * other sizes, sleeping islands, or a pivot below mjMINVAL. */
+static int factor_dense(const mjModel* m, mjData* d) {
+  if (m->opt.enableflags & mjENBL_SLEEP) return -1;
+  int nv = m->nv;
+  if (nv < 6 || nv > 12) return -1;
+  memcpy(d->qLD, d->M, m->nC*sizeof(mjtNum));
+  switch (nv) {
+    case 6: return ldl_dense(d->qLD, d->qLDiagInv, 6);
+    case 7: return ldl_dense(d->qLD, d->qLDiagInv, 7);
+    case 8: return ldl_dense(d->qLD, d->qLDiagInv, 8);
+    case 9: return ldl_dense(d->qLD, d->qLDiagInv, 9);
+    case 10: return ldl_dense(d->qLD, d->qLDiagInv, 10);
+    case 11: return ldl_dense(d->qLD, d->qLDiagInv, 11);
+    default: return ldl_dense(d->qLD, d->qLDiagInv, 12);
+  }
+}
+
+static inline mjtNum dot6(const mjtNum a[6], const mjtNum b[6]) {
+  return a[0]*b[0] + a[1]*b[1] + a[2]*b[2] + a[3]*b[3] + a[4]*b[4] + a[5]*b[5];
+}
+
+/* Every body's terms are evaluated from MuJoCo's com-based spatial quantities at c = subtree com
+ * of the body's tree (ang; lin), with r = origin - c and R the body's rotation:
+ *   nu = R^T [v_c + w x r; w]                         (cvel: body-frame velocity of the origin)
+ *   Jdot qvel = R^T [a0 + alpha0 x r; alpha0]          (body-frame acceleration at zero qacc,
+ *                                                       layer.py's body_bias)
+ * where (alpha0, a0) = sum over the body's chain of cdof_dot qvel (acc0, accumulated down the
+ * tree); the w x v terms of mj_jacDot and of the body-frame derivative cancel exactly. */
 static void passive(const mjModel* m, mjData* d, int instance) {
   Urvm* u = config(m, d, instance);
   if (!u) return;
   const mjtNum* st = d->plugin_state + m->plugin_stateadr[instance];
   int nv = u->nv, nC = u->nC, nb = u->nb;
-  mjtNum vf[3], af[3];
+  mjtNum vf[3], af[3], afg[3];
   current(u, st, d->time, vf, af);
+  for (int i = 0; i < 3; i++) afg[i] = af[i] - m->opt.gravity[i];
   int augment = u->use_am && !(u->have_aug && !memcmp(d->M, u->M_aug, nC*sizeof(mjtNum)));
   memset(u->Fc, 0, 6*nb*sizeof(mjtNum));
-  if (augment) memset(u->Ic, 0, 36*nb*sizeof(mjtNum));
+  if (augment) for (int k = 0; k < u->nwet0; k++) memset(u->Ic + 36*u->wet0[k], 0, 36*sizeof(mjtNum));
   if (u->use_am) {
     /* acc0 = sum of cdof_dot qvel over each body's chain, down the tree (parents come first) */
     for (int b = 1; b < nb; b++) {
@@ -828,17 +928,26 @@ static void passive(const mjModel* m, mjData* d, int instance) {
 
   for (int k = 0; k < u->nbody; k++) {
     const UrvmBody* B = u->bodies + k;
-    mjtNum nu[6], bias[6], r[3], nur[6], vfb[3], afb[3], f[6] = {0, 0, 0, 0, 0, 0}, t[6];
-    const mjtNum* R = body_kin(m, d, u, B->body, r, nu, u->use_am ? bias : NULL);
-    mat3T_vec(vfb, R, vf);
-    mat3T_vec(afb, R, af);
-    for (int i = 0; i < 3; i++) { nur[i] = nu[i] - vfb[i]; nur[3+i] = nu[3+i]; }
+    int b = B->body;
+    const mjtNum *R = d->xmat + 9*b, *p = d->xpos + 3*b, *c = d->subtree_com + 3*m->body_rootid[b];
+    const mjtNum *cv = d->cvel + 6*b;
+    mjtNum r[3], t[6], nur[6], f[6] = {0, 0, 0, 0, 0, 0};
+    for (int i = 0; i < 3; i++) r[i] = p[i] - c[i];
+    cross3(t, cv, r);
+    for (int i = 0; i < 3; i++) t[i] += cv[3+i] - vf[i];     /* origin velocity relative to the water */
+    mat3T_vec(nur, R, t);
+    mat3T_vec(nur + 3, R, cv);
 
     if (u->use_am) {
-      /* -M_A (Jdot qvel + relative_acceleration_bias) + coriolis_wrench (eq 4.4-4.5) */
-      mjtNum acc[6], wvf[3];
-      cross3(wvf, nu+3, vfb);
-      for (int i = 0; i < 3; i++) { acc[i] = (wvf[i] - afb[i]) + bias[i]; acc[3+i] = bias[3+i]; }
+      /* -M_A (Jdot qvel + relative_acceleration_bias) + coriolis_wrench (eq 4.4-4.5); the bias
+       * w x v_f - a_f and Jdot qvel taken to the body frame together */
+      const mjtNum* a0 = u->acc0 + 6*b;
+      mjtNum acc[6], wa[3], wvf[3];
+      cross3(wa, a0, r);
+      cross3(wvf, cv, vf);
+      for (int i = 0; i < 3; i++) wa[i] += a0[3+i] + (wvf[i] - af[i]);
+      mat3T_vec(acc, R, wa);
+      mat3T_vec(acc + 3, R, a0);
       ma_vec(t, B->MA, B->diag, acc);
       coriolis(f, B->MA, B->diag, nur);
       for (int i = 0; i < 6; i++) f[i] -= t[i];
@@ -850,23 +959,24 @@ static void passive(const mjModel* m, mjData* d, int instance) {
     }
     if (u->use_buoy) {
       /* m_f (a_f - g) at the centre of buoyancy (eq 4.12-4.13) */
-      mjtNum gb[3], fb[3], mb[3];
-      mat3T_vec(gb, R, m->opt.gravity);
-      for (int i = 0; i < 3; i++) fb[i] = B->mf*(afb[i] - gb[i]);
+      mjtNum fb[3], mb[3];
+      mat3T_vec(fb, R, afg);
+      for (int i = 0; i < 3; i++) fb[i] *= B->mf;
       cross3(mb, B->cb, fb);
       for (int i = 0; i < 3; i++) { f[i] += fb[i]; f[3+i] += mb[i]; }
     }
-    add_wrench(u->Fc + 6*B->body, R, r, f);
-    if (augment) add_inertia(u->Ic + 36*B->body, R, r, B->MA, B->diag);
+    add_wrench(u->Fc + 6*b, R, r, f);
+    if (augment) set_inertia(u->Ic + 36*b, R, r, B->MA, B->diag);
   }
 
   const mjtNum* w = st + ST_WRENCH;
   if (w[0] || w[1] || w[2] || w[3] || w[4] || w[5]) {
     int vb = u->vehicle;
-    mjtNum nu[6], r[3], f[6], c[3];
-    const mjtNum* R = body_kin(m, d, u, vb, r, nu, NULL);
-    cross3(c, m->body_ipos + 3*vb, w);
-    for (int i = 0; i < 3; i++) { f[i] = w[i]; f[3+i] = w[3+i] + c[i]; }
+    const mjtNum *R = d->xmat + 9*vb, *p = d->xpos + 3*vb, *c = d->subtree_com + 3*m->body_rootid[vb];
+    mjtNum r[3], f[6], cc[3];
+    for (int i = 0; i < 3; i++) r[i] = p[i] - c[i];
+    cross3(cc, m->body_ipos + 3*vb, w);
+    for (int i = 0; i < 3; i++) { f[i] = w[i]; f[3+i] = w[3+i] + cc[i]; }
     add_wrench(u->Fc + 6*vb, R, r, f);
   }
 
@@ -882,21 +992,27 @@ static void passive(const mjModel* m, mjData* d, int instance) {
       for (int i = 0; i < 36; i++) dst[i] += src[i];
     }
   }
+  /* a free joint's translational cdof is [0; e_k]: its products are picks (dtrans) */
+  const int* dtrans = u->dtrans;
   for (int j = 0; j < nv; j++) {
-    const mjtNum *cd = d->cdof + 6*j, *F = u->Fc + 6*m->dof_bodyid[j];
-    d->qfrc_passive[j] += cd[0]*F[0] + cd[1]*F[1] + cd[2]*F[2] + cd[3]*F[3] + cd[4]*F[4] + cd[5]*F[5];
+    const mjtNum* F = u->Fc + 6*m->dof_bodyid[j];
+    d->qfrc_passive[j] += dtrans[j] >= 0 ? F[3 + dtrans[j]] : dot6(d->cdof + 6*j, F);
   }
   if (augment) {
-    for (int j = 0, q = 0; j < nv; j++) {
+    for (int j = 0; j < nv; j++) {
+      const mjtNum* I = u->Ic + 36*m->dof_bodyid[j];
       mjtNum F[6];
-      mat6_vec(F, u->Ic + 36*m->dof_bodyid[j], d->cdof + 6*j);
-      for (int i = j; i >= 0; i = m->dof_parentid[i], q++) {   /* the diagonal, then ancestors */
-        if (u->mpos[q] < 0) continue;
-        const mjtNum* ci = d->cdof + 6*i;
-        d->M[u->mpos[q]] += ci[0]*F[0] + ci[1]*F[1] + ci[2]*F[2] + ci[3]*F[3] + ci[4]*F[4] + ci[5]*F[5];
+      if (dtrans[j] >= 0) {
+        for (int i = 0; i < 6; i++) F[i] = I[6*i + 3 + dtrans[j]];
+      } else {
+        sym6_vec(F, I, d->cdof + 6*j);
+      }
+      for (int q = u->mstart[j]; q < u->mstart[j+1]; q++) {   /* the diagonal, then ancestors */
+        int a = u->manc[q];
+        d->M[u->mpos[q]] += a < 0 ? F[2 - a] : dot6(d->cdof + a, F);
       }
     }
-    mj_factorM(m, d);
+    if (!u->dense || factor_dense(m, d)) mj_factorM(m, d);
     if (d->nefc) mj_projectConstraint(m, d);
     memcpy(u->M_aug, d->M, nC*sizeof(mjtNum));
     u->have_aug = 1;
