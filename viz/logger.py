@@ -93,12 +93,12 @@ class PlantLogger:
         p = self.plant
         extra = {name: np.asarray(v, dtype=float) for name, v in extra.items()}
         if self.series == "full":
-            p.forward(*p._inputs)     # derived quantities (ee, thrust, coupling) at this state, not mid-step
+            p.forward(*p.inputs)     # derived quantities (ee, thrust, coupling) at this state, not mid-step
             row = self._sample(p, extra)
         else:                         # the state alone: no dynamics evaluated (the scene replays qpos)
             s = p.state
             row = {"t": s.t, "eta": s.eta, "nu": s.nu, "q": s.q, "qd": s.qd, "omega": s.omega, "ua": s.ua,
-                   "qpos": p.data.qpos.copy(), "tau": p._inputs[0], "voltage": p._inputs[1], **extra}
+                   "qpos": p.data.qpos.copy(), "tau": p.inputs[0], "voltage": p.inputs[1], **extra}
         self._rows.append(row)
         now = time.perf_counter()
         self.timing["sample_s"] += now - t0

@@ -12,7 +12,7 @@ def record(plant, extra=None):
            "qpos": plant.data.qpos.copy()}
     if plant.hydro.end_effector_site_id >= 0:
         row["ee"] = plant.end_effector()
-    tau, voltage, wrench = plant._inputs
+    tau, voltage, wrench = plant.inputs
     row["tau"], row["voltage"] = tau, voltage
     row["coupling_wrench"] = plant.coupling_wrench()
     row["thrust"] = plant.thrust()

@@ -4,7 +4,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from ..hydro import as_current
+from ..hydro import as_current, coriolis_wrench
 from ..spatial3 import skew
 from ..state import State, euler_to_quat, quat_to_rotation, rotation_to_euler
 from ..thrusters import thruster_map
@@ -209,6 +209,11 @@ class Plant:
         with self.layer.callbacks():
             mujoco.mj_forward(self.model, self.data)
 
+    @property
+    def inputs(self):
+        """(tau, voltage, wrench) of the last step / forward / accelerations call."""
+        return self._inputs
+
     def set_current(self, current):
         """A constant world-frame velocity, a ``urvm_mj.hydro.Current`` or ``fn(t) -> (v_f, a_f)``."""
         self.layer.current = as_current(current)
@@ -341,7 +346,6 @@ class Plant:
             nu = J @ d.qvel
             acc = self._body_acc(b, R, J, nu)
             M = self._rigid[b]
-            from ..hydro import coriolis_wrench
             f = M @ acc - coriolis_wrench(M, nu)
             fg = m.body_mass[b] * (R.T @ g)
             f = f - np.concatenate((fg, np.cross(m.body_ipos[b], fg)))
