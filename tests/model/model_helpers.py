@@ -46,8 +46,13 @@ def plant_accelerations(plant, state, tau, voltage, wrench, current):
 
 
 def make_plant(*args, **kwargs):
-    """A Plant on the python backend (the one that takes an arbitrary current function)."""
-    import inspect
-    if "backend" in inspect.signature(urvm_mj.Plant).parameters:
-        kwargs.setdefault("backend", "python")
+    """A Plant on the python backend, the readable reference (tests/native compares the backends)."""
+    kwargs.setdefault("backend", "python")
     return urvm_mj.Plant(*args, **kwargs)
+
+
+def model_and_plant(model, plant, state, tau, voltage, wrench, current, **kw):
+    """The same instant through the model and the plant: (model output, plant accelerations)."""
+    ref = plant_accelerations(plant, state, tau, voltage, wrench, current)
+    out = model.forward_dynamics(state, tau=tau, voltage=voltage, wrench=wrench, current=current, **kw)
+    return out, ref

@@ -6,7 +6,7 @@ import pytest
 from urvm_mj.model import (URVM, ArticulatedBodyModel, CylinderDrag, Hydro, Thruster, Vehicle,
                            dense_forward_dynamics, rnea)
 
-from model_helpers import make_plant, assert_close, plant_accelerations, random_inputs, random_state
+from model_helpers import model_and_plant, make_plant, assert_close, plant_accelerations, random_inputs, random_state
 
 REL = 1e-8
 
@@ -85,8 +85,7 @@ def test_description_matches_its_mjcf_in_the_plant(case):
                 volt, cur = None, (np.zeros(3), np.zeros(3))
             if mode == "fixed":
                 wrench = None
-            ref = plant_accelerations(plant, s, tau, volt, wrench, cur)
-            out = model.forward_dynamics(s, tau=tau, voltage=volt, wrench=wrench, current=cur)
+            out, ref = model_and_plant(model, plant, s, tau, volt, wrench, cur)
             names = ("nu_dot", "qdd") + (("omega_dot", "ua_dot") if mode != "dry" else ())
             for name in names:
                 assert_close(getattr(out, name), getattr(ref, name), REL, f"{case} {mode} state {k} {name}")
@@ -148,8 +147,7 @@ def test_vehicle_without_arm_matches_its_mjcf():
     for k in range(20):
         s = random_state(rng, 0, 4)
         tau, volt, wrench, cur = random_inputs(rng, 0, 4)
-        ref = plant_accelerations(plant, s, tau, volt, wrench, cur)
-        out = model.forward_dynamics(s, tau=tau, voltage=volt, wrench=wrench, current=cur)
+        out, ref = model_and_plant(model, plant, s, tau, volt, wrench, cur)
         assert_close(out.nu_dot, ref.nu_dot, REL, f"vehicle-only state {k} nu_dot")
         assert_close(out.ua_dot, ref.ua_dot, REL, f"vehicle-only state {k} ua_dot")
         assert np.all(out.coupling_wrench == 0.0)

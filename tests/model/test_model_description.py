@@ -10,7 +10,7 @@ from urvm_mj.hydro import coriolis_wrench
 from urvm_mj.model import URVM, ArticulatedBodyModel, Link, Thruster, Vehicle, dh_links, rnea
 from urvm_mj.model.aba import hydrodynamic_bias
 
-from model_helpers import make_plant, assert_close, plant_accelerations, random_inputs, random_state
+from model_helpers import model_and_plant, make_plant, assert_close, plant_accelerations, random_inputs, random_state
 
 
 def test_public_names():
@@ -74,8 +74,7 @@ def test_scaled_estimate_matches_the_plant_of_its_own_mjcf():
     for k in range(10):
         s = random_state(rng, 3, 4)
         tau, volt, wrench, cur = random_inputs(rng, 3, 4)
-        ref = plant_accelerations(plant, s, tau, volt, wrench, cur)
-        out = model.forward_dynamics(s, tau=tau, voltage=volt, wrench=wrench, current=cur)
+        out, ref = model_and_plant(model, plant, s, tau, volt, wrench, cur)
         assert_close(out.nu_dot, ref.nu_dot, 1e-8, "scaled nu_dot")
         assert_close(out.qdd, ref.qdd, 1e-8, "scaled qdd")
     with pytest.raises(ValueError, match="estimated model"):

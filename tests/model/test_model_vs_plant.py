@@ -14,7 +14,7 @@ from urvm_mj.model import URVM, ArticulatedBodyModel
 from urvm_mj.plant.layer import callbacks
 from urvm_mj.state import quat_to_rotation
 
-from model_helpers import make_plant, assert_close, plant_accelerations, random_inputs, random_state
+from model_helpers import model_and_plant, make_plant, assert_close, plant_accelerations, random_inputs, random_state
 
 REL = 1e-8
 
@@ -35,8 +35,7 @@ def test_wet_thesis_matches_plant_at_200_random_states(thesis_plant, thesis_mode
     for k in range(200):
         s = random_state(rng, 3, 4)
         tau, volt, wrench, cur = random_inputs(rng, 3, 4)
-        ref = plant_accelerations(thesis_plant, s, tau, volt, wrench, cur)
-        out = thesis_model.forward_dynamics(s, tau=tau, voltage=volt, wrench=wrench, current=cur)
+        out, ref = model_and_plant(thesis_model, thesis_plant, s, tau, volt, wrench, cur)
         for name in ("nu_dot", "qdd", "omega_dot", "ua_dot"):
             worst = max(worst, assert_close(getattr(out, name), getattr(ref, name), REL, f"state {k} {name}"))
         if k % 4 == 0:   # the plant's coupling wrench is an independent Newton-Euler sum over the arm
@@ -106,8 +105,7 @@ def test_fixed_base_matches_fixed_base_plant():
     for k in range(200):
         s = random_state(rng, 3, 4, fixed_base=True)
         tau, volt, _, cur = random_inputs(rng, 3, 4)
-        ref = plant_accelerations(plant, s, tau, volt, None, cur)
-        out = model.forward_dynamics(s, tau=tau, voltage=volt, current=cur)
+        out, ref = model_and_plant(model, plant, s, tau, volt, None, cur)
         assert np.all(out.nu_dot == 0.0)
         for name in ("qdd", "omega_dot", "ua_dot"):
             assert_close(getattr(out, name), getattr(ref, name), REL, f"fixed state {k} {name}")
@@ -128,8 +126,7 @@ def test_end_effector_wrench_matches_plant_xfrc_applied(thesis_plant, thesis_mod
             p_ee = thesis_plant.end_effector()
             d.xfrc_applied[b3, :3] = ee[:3]
             d.xfrc_applied[b3, 3:] = ee[3:] + np.cross(p_ee - d.xipos[b3], ee[:3])
-            ref = plant_accelerations(thesis_plant, s, tau, volt, wrench, cur)
-            out = thesis_model.forward_dynamics(s, tau=tau, voltage=volt, wrench=wrench, current=cur, ee_wrench=ee)
+            out, ref = model_and_plant(thesis_model, thesis_plant, s, tau, volt, wrench, cur, ee_wrench=ee)
             assert_close(out.nu_dot, ref.nu_dot, REL, f"ee state {k} nu_dot")
             assert_close(out.qdd, ref.qdd, REL, f"ee state {k} qdd")
     finally:

@@ -6,7 +6,8 @@ from .result import stack
 
 
 def record(plant, extra=None):
-    """One sample of the standard series at the plant's current state."""
+    """One sample of the standard series at the plant's current state, which the caller has just
+    evaluated with this step's inputs (``plant.forward(tau, voltage, wrench)``)."""
     s = plant.state
     row = {"t": s.t, "eta": s.eta, "nu": s.nu, "q": s.q, "qd": s.qd, "omega": s.omega, "ua": s.ua,
            "qpos": plant.data.qpos.copy()}
@@ -14,7 +15,7 @@ def record(plant, extra=None):
         row["ee"] = plant.end_effector()
     tau, voltage, wrench = plant.inputs
     row["tau"], row["voltage"] = tau, voltage
-    row["coupling_wrench"] = plant.coupling_wrench()
+    row["coupling_wrench"] = plant.coupling_wrench(evaluate=False)
     row["thrust"] = plant.thrust()
     if extra:
         row.update(extra)

@@ -146,7 +146,7 @@ class HydroLayer:
         v_f, a_f = self.current(d.time) if flow is None else flow
         return R.T @ v_f, R.T @ a_f
 
-    def body_terms(self, m, d, bh, R, J, with_bias=True, flow=None):
+    def body_terms(self, m, d, bh, R, J, flow=None):
         """Per-term velocity-dependent wrenches on body ``bh`` (body frame, at its origin).
         ``flow``: the current's world-frame (v_f, a_f) at d.time if already evaluated."""
         nu = J @ d.qvel
@@ -155,9 +155,7 @@ class HydroLayer:
         nu_r[:3] -= v_f
         terms = {}
         if self.added_mass:
-            acc = relative_acceleration_bias(nu[3:], v_f, a_f)
-            if with_bias:
-                acc = acc + self.body_bias(m, d, bh.body_id, R, nu)
+            acc = relative_acceleration_bias(nu[3:], v_f, a_f) + self.body_bias(m, d, bh.body_id, R, nu)
             terms["added_mass"] = -bh.added_mass @ acc + coriolis_wrench(bh.added_mass, nu_r)
         if self.drag and bh.drag is not None:
             g = bh.drag

@@ -316,10 +316,12 @@ class Plant:
     def _body_acc(self, b, R, J, nu):
         return J @ self.data.qacc + self.layer.body_bias(self.model, self.data, b, R, nu)
 
-    def hydro_wrenches(self):
+    def hydro_wrenches(self, *, evaluate=True):
         """{body: {"added_mass", "drag", "buoyancy"}: body-frame wrench at the body origin} at the
-        current state and last inputs; "added_mass" includes its acceleration term -M_A nu_dot."""
-        self.forward(*self._inputs)
+        current state and last inputs; "added_mass" includes its acceleration term -M_A nu_dot.
+        ``evaluate=False``: the data was just evaluated (``forward``) at this state; don't redo it."""
+        if evaluate:
+            self.forward(*self._inputs)
         m, d = self.model, self.data
         out = {}
         for bh in self.hydro.bodies:
@@ -330,12 +332,14 @@ class Plant:
             out[bh.name] = terms
         return out
 
-    def coupling_wrench(self):
+    def coupling_wrench(self, *, evaluate=True):
         """The wrench the arm exerts on the vehicle (eq 3.46-3.49): body frame, at the vehicle CoM,
         Fossen order, at the current state and last inputs. Computed as minus the Newton-Euler
         balance of the arm's bodies (inertial minus gravity and fluid forces), so it includes the
-        joint-1 motor reaction and every hydrodynamic load the arm passes on."""
-        self.forward(*self._inputs)
+        joint-1 motor reaction and every hydrodynamic load the arm passes on.
+        ``evaluate=False``: the data was just evaluated (``forward``) at this state; don't redo it."""
+        if evaluate:
+            self.forward(*self._inputs)
         m, d = self.model, self.data
         vb = self.hydro.vehicle_body_id
         R0 = d.xmat[vb].reshape(3, 3)
