@@ -51,7 +51,7 @@
         <joint name="q1" type="hinge" axis="0 0 1"/>
         <!-- Thesis: m = 1 kg, CoM 0.11 m along x, inertia diag(0, 0.0137, 0.0137) about the joint.
              About the CoM: 0.0137 - 1*0.11^2 = 0.0016; axial 0 is not a rigid body, so we use the
-             solid cylinder's 1/2 m r^2 = 5.35e-4 (r = 0.0327 m, READING-NOTES #8, #9). -->
+             solid cylinder's 1/2 m r^2 = 5.35e-4 (r = 0.0327 m, assumptions A8, A9). -->
         <inertial pos="0.11 0 0" mass="1" diaginertia="0.000535 0.0016 0.0016"/>
         <geom name="link1" type="cylinder" fromto="0 0 0 0.298 0 0" size="0.0327" rgba="0.3 0.5 0.9 1"/>
         <!-- Link 2: alpha1 = -pi/2, a1 = 0.298, theta2 = q2 (joint 2 horizontal). -->
@@ -94,11 +94,11 @@
     <numeric name="urvm:vehicle:displaced_mass" data="32"/>
     <numeric name="urvm:vehicle:buoyancy_center" data="0 0 -0.0254"/>
     <!-- Quadratic drag (eq 4.8): coefficients and frontal areas per body axis x y z.
-         A_y0 read as 0.085 m^2 and heave A_z0 = L W with C = 1.07 (READING-NOTES #6). -->
+         A_y0 read as 0.085 m^2 and heave A_z0 = L W with C = 1.07 (assumption A6). -->
     <numeric name="urvm:vehicle:drag_coef" data="1.07 1.07 1.07"/>
     <numeric name="urvm:vehicle:drag_area" data="0.061 0.085 0.2646"/>
     <!-- Rotational strip drag (eq 4.9): row j = rotation about axis j, column k = faces whose
-         normal is axis k (READING-NOTES #7; mapping in README "Model assumptions"). -->
+         normal is axis k (assumption A7; mapping in README "Model assumptions"). -->
     <numeric name="urvm:vehicle:rot_drag_coef" data="0 2.646 2.093  2.046 0 2.205  2.646 1.555 0"/>
 
     <!-- Links (Appendix E.2), added mass at the joint (link frame origin), Fossen order. -->

@@ -23,7 +23,8 @@ import mujoco
 import numpy as np
 from mujoco import rollout
 
-from . import native
+from . import checks, native
+from .state import State, free_joint_to_fossen
 
 STATE_SPEC = mujoco.mjtState.mjSTATE_FULLPHYSICS
 CONTROL_SPEC = mujoco.mjtState.mjSTATE_CTRL | mujoco.mjtState.mjSTATE_QFRC_APPLIED
@@ -69,62 +70,92 @@ def _per_case(x, n_cases, n_steps, width, name):
     """Inputs as (n_cases, n_steps, width) from (width,), (n_cases, width) or (n_cases, n_steps, width)."""
     if x is None:
         return np.zeros((1, 1, width))
-    a = np.asarray(x, dtype=float)
+    if isinstance(x, (str, bytes, dict)):
+        raise ValueError(f"{name} must be numbers, got {type(x).__name__} {x!r}")
+    try:
+        a = np.asarray(x)
+    except ValueError as e:   # ragged nested lists
+        raise ValueError(f"{name} must be ({width},), ({n_cases}, {width}) or "
+                         f"({n_cases}, {n_steps}, {width}) numbers: {e}") from None
+    if a.dtype.kind not in "biuf":
+        raise ValueError(f"{name} must be real numbers, got {a.dtype} values")
+    a = a.astype(float)
     if a.ndim == 1:
         a = a[None, None, :]
     elif a.ndim == 2:
         a = a[:, None, :]
     if a.ndim != 3 or a.shape[2] != width or a.shape[0] not in (1, n_cases) or a.shape[1] not in (1, n_steps):
-        raise ValueError(f"{name} must be ({width},), ({n_cases}, {width}) or ({n_cases}, {n_steps}, {width}); "
-                         f"got shape {np.shape(x)}")
+        raise ValueError(f"{name} must be ({width},), ({n_cases}, {width}) or "
+                         f"({n_cases}, {n_steps}, {width}); got shape {np.shape(x)}")
     if not np.all(np.isfinite(a)):
         raise ValueError(f"{name} is not finite")
     return a
 
 
-def _quat_to_euler(qw, qx, qy, qz):
-    """ZYX Euler angles [phi, theta, psi] of unit quaternions (urvm_mj.state's convention), vectorised."""
-    r20 = 2 * (qx * qz - qw * qy)
-    r21 = 2 * (qy * qz + qw * qx)
-    r22 = 1 - 2 * (qx * qx + qy * qy)
-    r10 = 2 * (qx * qy + qw * qz)
-    r00 = 1 - 2 * (qy * qy + qz * qz)
-    return np.stack((np.arctan2(r21, r22), -np.arcsin(np.clip(r20, -1.0, 1.0)), np.arctan2(r10, r00)), axis=-1)
+def _case_list(x, name):
+    """None, or a list / tuple of per-case entries (refused: a dict, a string, an empty list)."""
+    if x is None:
+        return None
+    if isinstance(x, np.ndarray) and name == "wrenches":
+        x = list(x)
+    if not isinstance(x, (list, tuple)):
+        raise ValueError(f"{name} must be a list with one entry per case (or None), got "
+                         f"{type(x).__name__} {x!r}")
+    if not x:
+        raise ValueError(f"{name} is empty: give one entry per case, or None for the plants' own")
+    return list(x)
 
 
-def _rotate_T(qw, qx, qy, qz, v):
-    """R(q)^T v, vectorised."""
-    w = -np.stack((qx, qy, qz), axis=-1)   # conjugate
-    t = 2 * np.cross(w, v)
-    return v + qw[..., None] * t + np.cross(w, t)
+def _n_cases(plants, **lists):
+    """The number of cases: every list given (plants included when more than one) has it, or length 1."""
+    sizes = {"plants": len(plants), **{k: len(v) for k, v in lists.items() if v is not None}}
+    n = max(sizes.values())
+    wrong = {k: v for k, v in sizes.items() if v not in (1, n)}
+    if wrong:
+        raise ValueError(f"run_batch: the per-case lists differ in length: {sizes} (each must have one entry "
+                         f"per case, {n}, or a single entry for all)")
+    return n
 
 
 def initial_states(plants, states=None, currents=None, wrenches=None):
     """FULLPHYSICS rows, one per case, with the current and wrench in the plugin inputs."""
-    n = max(len(plants), len(states or ()), len(currents or ()), len(wrenches if wrenches is not None else ()))
+    plants = _plant_list(plants)
+    states, currents, wrenches = (_case_list(states, "states"), _case_list(currents, "currents"),
+                                  _case_list(wrenches, "wrenches"))
+    n = _n_cases(plants, states=states, currents=currents, wrenches=wrenches)
+    pick = lambda xs, k: None if xs is None else xs[k % len(xs)]  # noqa: E731
     rows = []
     for k in range(n):
         p = plants[k % len(plants)]
         m = p.model
         d = mujoco.MjData(m)
         mujoco.mj_copyData(d, m, p.data)
-        if states is not None and states[k] is not None:
+        state, current, wrench = pick(states, k), pick(currents, k), pick(wrenches, k)
+        if state is not None:
+            if not isinstance(state, State):
+                raise ValueError(f"states[{k}] must be a urvm_mj.State or None, got {type(state).__name__} "
+                                 f"{state!r}")
             # the Plant converts Fossen-order states to qpos/qvel/act; its own data is put back after
             saved = mujoco.MjData(m)
             mujoco.mj_copyData(saved, m, p.data)
-            p.set_state(states[k])
-            mujoco.mj_copyData(d, m, p.data)
-            mujoco.mj_copyData(p.data, m, saved)
-        if (currents is None or currents[k] is None) and not native.encodable(p.current):
+            try:
+                p.set_state(state)
+                mujoco.mj_copyData(d, m, p.data)
+            finally:
+                mujoco.mj_copyData(p.data, m, saved)
+        if current is None and not native.encodable(p.current):
             raise ValueError(f"case {k}: the plant's current {p.current!r} is a Python function, which "
                              f"mujoco.rollout cannot call; give a Constant, Step or Pulse in currents=")
-        if currents is not None and currents[k] is not None:
-            if not native.encodable(currents[k]):
-                raise ValueError(f"case {k}: a batch current must be a Constant, Step or Pulse (evaluated in C), "
-                                 f"got {currents[k]!r}")
-            native.set_current(m, d, currents[k])
-        if wrenches is not None and wrenches[k] is not None:
-            native.set_wrench(m, d, wrenches[k])
+        if current is not None:
+            if not native.encodable(current):
+                raise ValueError(f"currents[{k}]: a batch current must be a Constant, Step or Pulse "
+                                 f"(evaluated in C), got {current!r}")
+            native.set_current(m, d, current)
+        if wrench is not None:
+            try:
+                native.set_wrench(m, d, wrench)
+            except ValueError as e:
+                raise ValueError(f"wrenches[{k}]: {e}") from None
         row = np.empty(mujoco.mj_stateSize(m, STATE_SPEC))
         mujoco.mj_getState(m, d, row, STATE_SPEC)
         rows.append(row)
@@ -142,12 +173,15 @@ def run_batch(plants, n_steps, *, tau=None, voltage=None, states=None, currents=
       (n_cases, n_steps, n) per step.
     currents: per-case Constant / Step / Pulse; wrenches: per-case body-frame [X Y Z K M N].
     n_threads: rollout threads (default: one per CPU, at most the number of cases).
+    The per-case lists (``states``, ``currents``, ``wrenches``, and ``plants`` when several) have one
+    entry per case or a single one for all. A case whose state stops being finite or bounded raises
+    ``SimulationDiverged`` naming the case, the step and its last sane state, as ``Plant.step`` would.
     """
-    plants = list(plants) if isinstance(plants, (list, tuple)) else [plants]
-    for p in plants:
-        if p.backend != "native":
-            raise ValueError("run_batch needs native-backend Plants (the Python layer's callbacks are process-global "
-                             "and not thread-safe); build them with Plant(backend='native')")
+    from .plant.plant import quiet_divergence_warnings
+    plants = _plant_list(plants)
+    n_steps = checks.count(n_steps, "run_batch: n_steps", minimum=1)
+    if n_threads is not None:
+        n_threads = checks.count(n_threads, "run_batch: n_threads", minimum=1)
     init = initial_states(plants, states, currents, wrenches)
     n_cases = len(init)
     p0 = plants[0]
@@ -158,16 +192,74 @@ def run_batch(plants, n_steps, *, tau=None, voltage=None, states=None, currents=
     T = max(tau.shape[1], voltage.shape[1])
     C = max(tau.shape[0], voltage.shape[0])
     ctrl = np.zeros((C, T, m0.nu))
-    ctrl[:, :, p0._thr_act] = voltage
+    ctrl[:, :, p0.thruster_actuator_ids] = voltage
     qfrc = np.zeros((C, T, m0.nv))
-    qfrc[:, :, p0._v_adr] = tau
+    qfrc[:, :, p0.dof_adr] = tau
     control = np.concatenate((ctrl, qfrc), axis=2)
     if n_threads is None:
         import os
         n_threads = max(1, min(os.cpu_count() or 1, n_cases))
-    datas = [mujoco.MjData(m0) for _ in range(int(n_threads))]
-    raw, _ = rollout.rollout(models, datas, init, control, control_spec=CONTROL_SPEC, nstep=int(n_steps))
-    return _unpack(p0, raw)
+    datas = [mujoco.MjData(m0) for _ in range(n_threads)]
+    for d in datas:
+        quiet_divergence_warnings(d)
+    with np.errstate(all="ignore"):   # a divergence is reported below, not warned about
+        raw, _ = rollout.rollout(models, datas, init, control, control_spec=CONTROL_SPEC, nstep=n_steps)
+    res = _unpack(p0, raw)
+    _check_finite(p0, init, res)
+    return res
+
+
+def _plant_list(plants):
+    """The Plants of a batch: one or a non-empty list, all native, all of one model size."""
+    from .plant.plant import Plant
+    plants = list(plants) if isinstance(plants, (list, tuple)) else [plants]
+    if not plants:
+        raise ValueError("run_batch: plants is empty; give a Plant or a list of Plants")
+    for k, p in enumerate(plants):
+        if not isinstance(p, Plant):
+            raise ValueError(f"run_batch: plants[{k}] must be a urvm_mj.Plant, got {type(p).__name__}")
+        if p.backend != "native":
+            raise ValueError(f"run_batch needs native-backend Plants, plants[{k}] has backend {p.backend!r} "
+                             "(mujoco.rollout cannot call the Python layer); build them with "
+                             "Plant(backend='native')")
+    size = lambda p: (p.model.nq, p.model.nv, p.model.na, p.model.nu, p.n_joints, p.n_thrusters)  # noqa: E731
+    for k, p in enumerate(plants[1:], 1):
+        if size(p) != size(plants[0]):
+            raise ValueError(f"run_batch: plants[{k}] has another model size than plants[0] ((nq, nv, na, "
+                             f"nu, joints, thrusters) = {size(p)} vs {size(plants[0])}); a batch shares one "
+                             f"size")
+    return plants
+
+
+def _check_finite(p, init, res):
+    """SimulationDiverged at the first case and step that left the finite, bounded state space, as
+    Plant.step would have raised (D9): the same bound (STATE_BOUND), the last sane state of that case."""
+    from .plant.plant import STATE_BOUND, SimulationDiverged
+    m = p.model
+    off = _offsets(m)
+    raw = res.raw
+    sl = raw[..., off["qpos"]:off["act"] + m.na]
+    bad = ~np.all(np.abs(sl) <= STATE_BOUND, axis=-1)
+    if not bad.any():
+        return
+    first = np.where(bad.any(axis=1), bad.argmax(axis=1), raw.shape[1])
+    k = int(np.argmin(first))
+    j = int(first[k])
+    if j > 0:
+        last = State(t=res.t[k, j - 1], eta=res.eta[k, j - 1], nu=res.nu[k, j - 1], q=res.q[k, j - 1],
+                     qd=res.qd[k, j - 1], omega=res.omega[k, j - 1], ua=res.ua[k, j - 1])
+        t_bad = float(res.t[k, j - 1] + m.opt.timestep)
+    else:
+        last = _unpack_state(p, init[k])
+        t_bad = float(init[k][0] + m.opt.timestep)
+    raise SimulationDiverged(t_bad, last, f"run_batch case {k} of {raw.shape[0]}, step {j + 1}: non-finite "
+                             f"state or |qpos|, |qvel| or |act| > {STATE_BOUND:g}")
+
+
+def _unpack_state(p, row):
+    r = _unpack(p, row[None, None, :])
+    return State(t=r.t[0, 0], eta=r.eta[0, 0], nu=r.nu[0, 0], q=r.q[0, 0], qd=r.qd[0, 0],
+                 omega=r.omega[0, 0], ua=r.ua[0, 0])
 
 
 def _unpack(p, raw):
@@ -176,12 +268,12 @@ def _unpack(p, raw):
     qpos = raw[..., off["qpos"]:off["qpos"] + m.nq]
     qvel = raw[..., off["qvel"]:off["qvel"] + m.nv]
     act = raw[..., off["act"]:off["act"] + m.na]
-    if p._free:
-        qw, qx, qy, qz = (qpos[..., 3 + i] for i in range(4))
-        eta = np.concatenate((qpos[..., :3], _quat_to_euler(qw, qx, qy, qz)), axis=-1)
-        nu = np.concatenate((_rotate_T(qw, qx, qy, qz, qvel[..., :3]), qvel[..., 3:6]), axis=-1)
+    if p.floating:
+        with np.errstate(all="ignore"):
+            eta, nu = free_joint_to_fossen(qpos[..., :7], qvel[..., :6])   # Plant.state's formula
     else:
         eta = np.zeros(raw.shape[:2] + (6,))
         nu = np.zeros(raw.shape[:2] + (6,))
-    return BatchResult(t=raw[..., 0], eta=eta, nu=nu, q=qpos[..., p._q_adr], qd=qvel[..., p._v_adr],
-                       omega=act[..., p._thr_adr], ua=act[..., p._thr_adr + 1], raw=raw)
+    thr = p.thruster_act_adr
+    return BatchResult(t=raw[..., 0], eta=eta, nu=nu, q=qpos[..., p.qpos_adr], qd=qvel[..., p.dof_adr],
+                       omega=act[..., thr], ua=act[..., thr + 1], raw=raw)

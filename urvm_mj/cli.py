@@ -12,7 +12,10 @@ def _experiment_parser(sub):
     p = sub.add_parser("experiment", help="run a thesis experiment into DIR/NAME/",
                        formatter_class=argparse.RawDescriptionHelpFormatter,
                        description="Run a thesis experiment; writes DIR/NAME/{CASE.npz, metrics.json, "
-                                   "*.png, recording.rrd}.\n\nexperiments:\n" + lines)
+                                   "*.png, recording.rrd}.\n\nexperiments:\n" + lines,
+                       epilog="exit codes: 0 results written (a Rerun viewer that cannot be reached is only "
+                              "a warning); 2 bad option or --out unusable (exists, busy with another run, "
+                              "not writable), nothing simulated; 3 results written but recording.rrd failed")
     p.add_argument("name", metavar="NAME", help="experiment name (listed above)")
     p.add_argument("--out", required=True, metavar="DIR", help="output folder (results go to DIR/NAME/)")
     p.add_argument("--overwrite", action="store_true", help="replace an existing non-empty DIR/NAME/")
@@ -47,14 +50,17 @@ def main(argv=None):
             print(f"urvm-mj experiment: unknown experiment {args.name!r}; experiments: "
                   f"{', '.join(registry.names())}", file=sys.stderr)
             return 2
-        from .experiments.output import OutputExists
-        from .experiments.runner import run_experiment
+        from .experiments.output import OutputError
+        from .experiments.runner import RecordingFailed, run_experiment
         try:
             folder, result = run_experiment(args.name, args.out, overwrite=args.overwrite, rerun=args.rerun,
                                             realtime=args.realtime, progress=not args.quiet)
-        except OutputExists as e:
+        except OutputError as e:     # exists, busy (another run), not a folder, not writable
             print(f"urvm-mj experiment: {e}", file=sys.stderr)
             return 2
+        except RecordingFailed as e:
+            print(f"urvm-mj experiment: {e}", file=sys.stderr)
+            return 3
         print(f"{args.name}: results in {folder}")
         print(json.dumps(result.metrics, indent=2, sort_keys=True))
         return 0

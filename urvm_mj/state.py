@@ -35,11 +35,16 @@ class State:
         if self.q.shape != self.qd.shape:
             raise ValueError(f"State.q and State.qd differ in length: {self.q.size} vs {self.qd.size}")
         if self.omega.shape != self.ua.shape:
-            raise ValueError(f"State.omega and State.ua differ in length: {self.omega.size} vs {self.ua.size}")
+            raise ValueError(f"State.omega and State.ua differ in length: {self.omega.size} vs "
+                             f"{self.ua.size}")
         for name in ("t", "eta", "nu", "q", "qd", "omega", "ua"):
             v = np.asarray(getattr(self, name))
             if not np.all(np.isfinite(v)):
                 raise ValueError(f"State.{name} is not finite: {v.tolist()}")
+
+    def __reduce__(self):
+        # through the constructor, so an unpickled State is validated and read-only like any other
+        return (State, (self.t, self.eta, self.nu, self.q, self.qd, self.omega, self.ua))
 
     @property
     def rotation(self):
@@ -78,12 +83,66 @@ def euler_to_quat(rpy):
     ])
 
 
+# |cos theta| below which psi is taken as 0 (gimbal lock): there only phi - psi (theta = pi/2) or
+# phi + psi (theta = -pi/2) is defined, and phi carries it all. The attitude error of that choice is
+# at most pi |cos theta|, so the bound sits at rounding level (R of theta = +-pi/2 exactly, made
+# from a quaternion, has |cos theta| ~ 1e-16)
+GIMBAL_LOCK = 1e-15
+
+
+def _euler(R00, R01, R02, R10, R11, R12, R20):
+    """[phi theta psi] (ZYX) from the entries of R, elementwise (scalars or arrays alike).
+
+    theta = atan2(-R20, |cos theta|) is well conditioned everywhere (arcsin is not near +-pi/2);
+    psi = atan2(R10, R00), or 0 at gimbal lock; phi is then solved from the entries that stay
+    well defined at the singularity, sin phi = s_psi R02 - c_psi R12 and cos phi = c_psi R11 -
+    s_psi R01 (expand Rz(psi) Ry(theta) Rx(phi)), so euler_to_rotation of the result is R to
+    rounding for every R, including theta = +-pi/2 exactly (set_state(p.state) keeps the attitude)."""
+    # numpy's transcendental ufuncs give the same bits for a scalar as for an array element (its
+    # SIMD loops), math's do not: keep np.* here, whatever the arguments are
+    c = np.hypot(R00, R10)
+    theta = np.arctan2(-R20, c)
+    if np.ndim(c):
+        psi = np.where(c < GIMBAL_LOCK, 0.0, np.arctan2(R10, R00))
+    else:
+        psi = 0.0 if c < GIMBAL_LOCK else np.arctan2(R10, R00)
+    sp, cp = np.sin(psi), np.cos(psi)
+    phi = np.arctan2(sp * R02 - cp * R12, cp * R11 - sp * R01)
+    return np.stack((phi, theta, psi), axis=-1) if np.ndim(c) else np.array([phi, theta, psi])
+
+
 def rotation_to_euler(R):
-    """[phi theta psi] of a rotation matrix (ZYX); theta in [-pi/2, pi/2]."""
-    theta = -np.arcsin(np.clip(R[2, 0], -1.0, 1.0))
-    phi = np.arctan2(R[2, 1], R[2, 2])
-    psi = np.arctan2(R[1, 0], R[0, 0])
-    return np.array([phi, theta, psi])
+    """[phi theta psi] of a rotation matrix (ZYX); theta in [-pi/2, pi/2], psi = 0 at gimbal lock."""
+    R = np.asarray(R, dtype=float)
+    return _euler(R[..., 0, 0], R[..., 0, 1], R[..., 0, 2], R[..., 1, 0], R[..., 1, 1], R[..., 1, 2],
+                  R[..., 2, 0])
+
+
+def free_joint_to_fossen(qpos, qvel):
+    """(eta, nu) from a free joint's MuJoCo qpos [x y z qw qx qy qz] and qvel [world linear; body
+    angular], vectorised over leading axes. One elementwise formula for a single state
+    (``Plant.state``) and a batch of trajectories (``run_batch``), so the two agree bit for bit:
+    R from the normalised quaternion, eta = [p; euler(R)], nu = [R^T v; w]. A single state runs
+    the arithmetic on Python floats (IEEE, the same bits as numpy's elementwise loops, ~5x faster
+    than numpy on 0-d arrays: Plant.state is on the step's hot path)."""
+    qpos = np.asarray(qpos, dtype=float)
+    qvel = np.asarray(qvel, dtype=float)
+    if qpos.ndim == 1:
+        (w, x, y, z), (v0, v1, v2) = qpos[3:7].tolist(), qvel[:3].tolist()
+    else:
+        w, x, y, z = qpos[..., 3], qpos[..., 4], qpos[..., 5], qpos[..., 6]
+        v0, v1, v2 = qvel[..., 0], qvel[..., 1], qvel[..., 2]
+    n = np.sqrt(w * w + x * x + y * y + z * z)
+    n = n if np.ndim(n) else float(n)
+    w, x, y, z = w / n, x / n, y / n, z / n
+    R00, R01, R02 = 1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)
+    R10, R11, R12 = 2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)
+    R20, R21, R22 = 2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)
+    lin = np.stack((R00 * v0 + R10 * v1 + R20 * v2, R01 * v0 + R11 * v1 + R21 * v2,
+                    R02 * v0 + R12 * v1 + R22 * v2), axis=-1)
+    eta = np.concatenate((qpos[..., :3], _euler(R00, R01, R02, R10, R11, R12, R20)), axis=-1)
+    nu = np.concatenate((lin, qvel[..., 3:6]), axis=-1)
+    return eta, nu
 
 
 def quat_to_rotation(quat):

@@ -56,9 +56,10 @@ LAYOUTS = {
     ],
     "station-keeping": [
         ("Fig 6.13 vehicle pose error, body frame", [("error_body", "@dofs")], "non_ideal"),
-        ("Fig 6.14 s and boundary layers +-Phi: {dof}", [("s", "@dofs"), ("phi", "@dofs"), ("minus_phi", "@dofs")],
-         "all"),
-        ("Fig 6.15 commanded vs delivered wrench", [("wrench_cmd", "@dof_wrench"), ("wrench_delivered", "@dof_wrench")],
+        ("Fig 6.14 s and boundary layers +-Phi: {dof}",
+         [("s", "@dofs"), ("boundary_layer", "@dofs"), ("minus_boundary_layer", "@dofs")], "all"),
+        ("Fig 6.15 commanded vs delivered wrench",
+         [("wrench_cmd", "@dof_wrench"), ("wrench_delivered", "@dof_wrench")],
          "all"),
         ("Fig 6.16a joint positions q (rad)", [("q", ALL)], "all"),
         ("Fig 6.16b joint velocities qd (rad/s)", [("qd", ALL)], "all"),
@@ -66,14 +67,17 @@ LAYOUTS = {
         ("Fig 6.18a axial inflow u_a and estimate (m/s)", [("ua", ALL), ("ua_est", ALL)], "with:ua_est"),
         ("Fig 6.18b propeller rate Omega (rad/s)", [("omega", ALL)], "with:thrust_cmd"),
         ("Fig 6.19-6.24 coupling vs thrusters and their sum: {dof}",
-         [("coupling_wrench", "@dof_wrench"), ("wrench_delivered", "@dof_wrench"), ("residual_wrench", "@dof_wrench")],
+         [("coupling_wrench", "@dof_wrench"), ("wrench_delivered", "@dof_wrench"),
+          ("residual_wrench", "@dof_wrench")],
          "non_ideal"),
     ],
     "comparative": [
         ("Fig 6.25 end-effector absolute error (m)", [("ee_error", ALL)], "non_ideal"),
         ("Fig 6.26 vehicle pose error, body frame: {dof}", [("error_body", "@dofs")], "non_ideal"),
-        ("s and boundary layers +-Phi: {dof}", [("s", "@dofs"), ("phi", "@dofs"), ("minus_phi", "@dofs")], "all"),
-        ("commanded vs delivered wrench", [("wrench_cmd", "@dof_wrench"), ("wrench_delivered", "@dof_wrench")],
+        ("s and boundary layers +-Phi: {dof}",
+         [("s", "@dofs"), ("boundary_layer", "@dofs"), ("minus_boundary_layer", "@dofs")], "all"),
+        ("commanded vs delivered wrench",
+         [("wrench_cmd", "@dof_wrench"), ("wrench_delivered", "@dof_wrench")],
          "all"),
         ("joint 1 q1 (rad)", [("q", ["q1"])], "all"),
     ],
@@ -99,7 +103,8 @@ def _match(logged, case, name, labs):
     if labs is ALL:
         base = ser.entity(case, name)
         return [p for p in logged if p == base or p.startswith(base + "/")]
-    want = [ser.entity(case, name, lab) for lab in labs] + ([ser.entity(case, name)] if len(labs) == 1 else [])
+    want = [ser.entity(case, name, lab) for lab in labs]
+    want += [ser.entity(case, name)] if len(labs) == 1 else []
     return [p for p in logged if p in want]
 
 

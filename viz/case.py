@@ -7,7 +7,9 @@ a live ``PlantLogger`` (slices as samples arrive).
 import numpy as np
 import rerun as rr
 
-from . import paths, scene as scn, series as ser
+from . import paths
+from . import scene as scn
+from . import series as ser
 
 EE_COLOR = [220, 40, 40]
 TRAIL_COLOR = [255, 190, 30]
@@ -36,7 +38,8 @@ class CaseLogger:
     robot in the same scene).
     """
 
-    def __init__(self, case, scene=None, *, names=None, color_offset=0, current=None, ideal=False, ghost=False):
+    def __init__(self, case, scene=None, *, names=None, color_offset=0, current=None, ideal=False,
+                 ghost=False):
         self.case, self.scene = case, scene
         self.root = f"world/{scn.part(case)}"
         self.series = ser.SeriesLogger(case, names or names_from(scene, None), color_offset)
@@ -45,7 +48,8 @@ class CaseLogger:
         self.ghost = ghost
         ee_color = IDEAL_COLOR if ideal else GHOST_EE_COLOR if ghost else EE_COLOR
         self._ee = paths.GrowingPath(f"{self.root}/ee_path", ee_color, 0.005)
-        self._trail = paths.GrowingPath(f"{self.root}/vehicle_trail", GHOST_TRAIL_COLOR if ghost else TRAIL_COLOR,
+        self._trail = paths.GrowingPath(f"{self.root}/vehicle_trail",
+                                        GHOST_TRAIL_COLOR if ghost else TRAIL_COLOR,
                                         0.006)
         self._static_done = False
         self._replay = None      # None: not decided yet; False: this case cannot be replayed

@@ -10,8 +10,9 @@
             log.log()                     # samples every `decimation`-th call
 
 ``log.step(...)`` does both (``plant.step`` then ``log.log``). Each sample holds the standard
-series of ``urvm_mj.experiments.run_loop.record`` (eta, nu, q, qd, ee, omega, ua, thrust,
-voltage, tau, coupling_wrench, qpos) plus any arrays passed as keywords (``log.log(s=s)``).
+series of ``urvm_mj.records.record`` (eta, nu, q, qd, ee, omega, ua, thrust, voltage, tau,
+coupling_wrench, qpos), the samples the experiments save, plus any arrays passed as keywords
+(``log.log(s=s)``).
 Samples are buffered and sent in bulk every ``flush_every`` samples (or sooner when pacing),
 so logging costs little next to the plant.
 """
@@ -19,10 +20,11 @@ import time
 
 import numpy as np
 
+from ..records import record, stack, state_record
 from .case import CaseLogger, names_from
 from .recording import FPS, world_coordinates
 from .scene import Scene
-from .sinks import Stream
+from .sinks import GRPC_PORT, WEB_PORT, Stream
 
 
 class PlantLogger:
@@ -34,19 +36,20 @@ class PlantLogger:
     thrust and coupling wrench) or "state" (eta, nu, q, qd, Omega, u_a, inputs; no evaluation,
     cheapest; the scene and end-effector path still come from qpos, no thrust arrows).
     flush_every: samples buffered before a bulk send (a watched stream is also sent every 0.1 s).
+    grpc_port, web_port: where "spawn" / "serve" listen. A viewer that cannot be reached is reported
+    and the file is written regardless; ``close()`` waits at most ``sinks.FLUSH_TIMEOUT`` s for it.
     ``timing`` accumulates the logger's own cost: sampling the plant (a forward evaluation and
     the coupling wrench) and sending to Rerun.
     """
 
     def __init__(self, plant, *, decimation=10, path="run.rrd", sink="save", realtime=False, case="run",
-                 series="full", flush_every=200, blueprint=None, serve_wait=None, application_id="urvm-mj"):
+                 series="full", flush_every=200, blueprint=None, serve_wait=None, application_id="urvm-mj",
+                 grpc_port=GRPC_PORT, web_port=WEB_PORT):
         if int(decimation) < 1:
             raise ValueError(f"decimation must be a positive integer, got {decimation!r}")
         if series not in ("full", "state"):
             raise ValueError(f"series must be 'full' or 'state', got {series!r}")
         self.series = series
-        from ..experiments.run_loop import record as sample   # the same sample the experiments save
-        self._sample = sample
         self.plant = plant
         self.decimation = int(decimation)
         self.flush_every = max(1, int(flush_every))
@@ -54,7 +57,7 @@ class PlantLogger:
         scene = Scene(plant.model)
         self.case = CaseLogger(case, scene, names=names_from(scene, None), current=self._current)
         self.stream = Stream(path, sink, application_id=application_id, name=case, blueprint=blueprint,
-                             serve_wait=serve_wait)
+                             serve_wait=serve_wait, grpc_port=grpc_port, web_port=web_port)
         self.path = self.stream.path
         world_coordinates(self.stream.rec)
         self._calls = 0
@@ -94,11 +97,9 @@ class PlantLogger:
         extra = {name: np.asarray(v, dtype=float) for name, v in extra.items()}
         if self.series == "full":
             p.forward(*p.inputs)     # derived quantities (ee, thrust, coupling) at this state, not mid-step
-            row = self._sample(p, extra)
+            row = record(p, extra)
         else:                         # the state alone: no dynamics evaluated (the scene replays qpos)
-            s = p.state
-            row = {"t": s.t, "eta": s.eta, "nu": s.nu, "q": s.q, "qd": s.qd, "omega": s.omega, "ua": s.ua,
-                   "qpos": p.data.qpos.copy(), "tau": p.inputs[0], "voltage": p.inputs[1], **extra}
+            row = state_record(p, extra)
         self._rows.append(row)
         now = time.perf_counter()
         self.timing["sample_s"] += now - t0
@@ -111,8 +112,7 @@ class PlantLogger:
         if not self._rows:
             return
         t0 = time.perf_counter()
-        keys = self._rows[0].keys()
-        rows = {k: np.array([r[k] for r in self._rows]) for k in keys}
+        rows = stack(self._rows)
         self._rows = []
         self.case.log(self.stream.rec, rows)
         self._last_flush = time.perf_counter()

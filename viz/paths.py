@@ -54,10 +54,12 @@ class GrowingPath:
             rows = c == chunk
             path = f"{self.path}/{chunk}"
             if chunk not in self._styled:
-                rec.log(path, rr.LineStrips3D.from_fields(colors=[self.color], radii=[self.radius]), static=True)
+                rec.log(path, rr.LineStrips3D.from_fields(colors=[self.color], radii=[self.radius]),
+                        static=True)
                 self._styled.add(chunk)
+            strips = strips_column(buf, start[rows], end[rows])
             rec.send_columns(path, indexes=[rr.TimeColumn(timeline, **{kind: times[rows]})],
-                             columns=rr.LineStrips3D.columns(strips=strips_column(buf, start[rows], end[rows])))
+                             columns=rr.LineStrips3D.columns(strips=strips))
         self._n += n
         keep = max((self._n // K) * K - 1, 0) - base
         self._tail = buf[keep:]

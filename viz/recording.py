@@ -71,7 +71,8 @@ def record(result, path, sink="save", realtime=False, *, blueprint=None, serve_w
     cases = list(result.cases)
     if blueprint is None:
         replayable = result.model is not None and any("qpos" in result.cases[c] for c in cases)
-        blueprint = default_blueprint(result.name, cases, planned, has_scene=replayable, ideal=result.ideal_case,
+        blueprint = default_blueprint(result.name, cases, planned, has_scene=replayable,
+                                      ideal=result.ideal_case,
                                       names=names, info=result.info)
     stream = Stream(path, sink, name=result.name, blueprint=blueprint, serve_wait=serve_wait,
                     grpc_port=grpc_port, web_port=web_port)
@@ -90,11 +91,11 @@ def record(result, path, sink="save", realtime=False, *, blueprint=None, serve_w
         if ideal in result.cases and "ee" in result.cases[ideal]:
             loggers[ideal].log_ideal_path(rec, result.cases[ideal]["ee"])
         if realtime and stream.live:
-            _paced(rec, result, timed, loggers, fps)
+            _paced(stream, result, timed, loggers, fps)
         else:
             if realtime and sink == "save":
-                print("urvm-mj viz: --realtime paces a live viewer (--rerun spawn|serve); the .rrd is written "
-                      "at once", file=sys.stderr)
+                print("urvm-mj viz: --realtime paces a live viewer (--rerun spawn|serve); the .rrd is "
+                      "written at once", file=sys.stderr)
             for c in timed:
                 loggers[c].log(rec, result.cases[c])
     finally:
@@ -102,10 +103,12 @@ def record(result, path, sink="save", realtime=False, *, blueprint=None, serve_w
     return Path(path)
 
 
-def _paced(rec, result, cases, loggers, fps):
-    """Send the run in slices of 1/fps simulated seconds, each when the wall clock reaches it."""
+def _paced(stream, result, cases, loggers, fps):
+    """Send the run in slices of 1/fps simulated seconds, each when the wall clock reaches it (if
+    the viewer goes away meanwhile, the rest goes to the file at once)."""
     if not cases:
         return
+    rec = stream.rec
     t_end = max(float(result.cases[c]["t"][-1]) for c in cases)
     done = {c: 0 for c in cases}
     start = time.perf_counter()
@@ -117,7 +120,8 @@ def _paced(rec, result, cases, loggers, fps):
             if i1 > done[c]:
                 loggers[c].log(rec, _rows(result.cases[c], done[c], i1))
                 done[c] = i1
-        rec.flush()
+        if stream.live:
+            stream.flush()
         lag = start + te - time.perf_counter()
-        if lag > 0:
+        if lag > 0 and stream.live:
             time.sleep(lag)

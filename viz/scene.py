@@ -51,7 +51,8 @@ def _name(m, objtype, i, fallback):
 
 def _rgba(m, g):
     mat = m.geom_matid[g]
-    rgba = m.mat_rgba[mat] if mat >= 0 and np.allclose(m.geom_rgba[g], [0.5, 0.5, 0.5, 1.0]) else m.geom_rgba[g]
+    default_grey = np.allclose(m.geom_rgba[g], [0.5, 0.5, 0.5, 1.0])
+    rgba = m.mat_rgba[mat] if mat >= 0 and default_grey else m.geom_rgba[g]
     return np.round(255 * np.clip(rgba, 0, 1)).astype(np.uint8)
 
 
@@ -120,7 +121,8 @@ class Scene:
         for g in range(m.ngeom):
             if m.geom_group[g] >= HIDDEN_GROUP or m.geom_rgba[g, 3] == 0:
                 continue
-            self.geoms.setdefault(int(m.geom_bodyid[g]), []).append((_name(m, mujoco.mjtObj.mjOBJ_GEOM, g, "geom"), g))
+            name = _name(m, mujoco.mjtObj.mjOBJ_GEOM, g, "geom")
+            self.geoms.setdefault(int(m.geom_bodyid[g]), []).append((name, g))
         self.moving = [b for b in sorted(self.geoms) if b != 0]
         spec = _annotations(m)
         self.thruster_names, self._thr_site, self._thr_dir = _thrusters(m, spec)
@@ -147,7 +149,8 @@ class Scene:
                 if arch is None:
                     continue
                 path = f"{self.body_path(root, b)}/{part(name)}"
-                rec.log(path, rr.Transform3D(translation=m.geom_pos[g], quaternion=wxyz_to_xyzw(m.geom_quat[g])),
+                rec.log(path,
+                        rr.Transform3D(translation=m.geom_pos[g], quaternion=wxyz_to_xyzw(m.geom_quat[g])),
                         arch, static=True)
 
     # -- replay -----------------------------------------------------------------------------
@@ -212,7 +215,8 @@ class Scene:
 
     def log_thrusters_static(self, rec, root):
         if len(self._thr_site):
-            rec.log(f"{root}/thrusters", rr.Arrows3D.from_fields(labels=self.thruster_names, show_labels=False,
+            rec.log(f"{root}/thrusters",
+                    rr.Arrows3D.from_fields(labels=self.thruster_names, show_labels=False,
                                                                  colors=[[230, 60, 40]] * len(self._thr_site),
                                                                  radii=[0.008] * len(self._thr_site)),
                     static=True)
@@ -222,4 +226,5 @@ def log_current(rec, path, index, anchor, velocity):
     """The water velocity (world frame) as one arrow above ``anchor`` (T x 3)."""
     origin = np.asarray(anchor, dtype=float) + [0.0, 0.0, -CURRENT_LIFT]
     rec.send_columns(path, indexes=[index],
-                     columns=rr.Arrows3D.columns(origins=origin, vectors=CURRENT_SCALE * np.asarray(velocity, float)))
+                     columns=rr.Arrows3D.columns(origins=origin,
+                                                 vectors=CURRENT_SCALE * np.asarray(velocity, float)))

@@ -10,8 +10,8 @@ import time
 
 import rerun as rr
 
-from .sinks import viewer_executable
 from .series import TIMELINE
+from .sinks import viewer_executable
 
 
 def vulkan_available():
@@ -58,7 +58,8 @@ def main(argv=None):
     ap.add_argument("rrd")
     ap.add_argument("png")
     ap.add_argument("--time", type=float, default=None, help="sim_time (s) to show")
-    ap.add_argument("--view", default=None, help="one view of the blueprint, by name (default: the whole viewer)")
+    ap.add_argument("--view", default=None,
+                    help="one view of the blueprint, by name (default: the whole viewer)")
     a = ap.parse_args(argv)
     png, = screenshots(a.rrd, [(a.time, a.view)])
     with open(a.png, "wb") as f:

@@ -3,7 +3,7 @@
 ``series/<case>/<name>/<label>`` holds component ``label`` of series ``name`` (a 1-D series is
 ``series/<case>/<name>``), so a view can overlay any components (Fig 5.7: q1 of two cases).
 Logged in bulk with ``send_columns`` on the ``sim_time`` duration timeline. Derived lines:
-``minus_phi`` (the lower boundary layer, -phi), ``residual_wrench`` (coupling_wrench +
+``minus_boundary_layer`` (the lower boundary layer, -Phi), ``residual_wrench`` (coupling_wrench +
 wrench_delivered: what the thrusters leave of the arm's disturbance) and ``ee_error``
 (|ee - ee_ideal|, unless the case has its own) where the case has what they need.
 """
@@ -23,10 +23,10 @@ _FIXED = {"eta": POSE, "error_body": POSE, "nu": TWIST, "coupling_wrench": WRENC
           "wrench_delivered": WRENCH, "residual_wrench": WRENCH, "ee": XYZ, "ee_ideal": XYZ, "current": XYZ}
 _JOINT = {"q", "qd", "qdd", "tau"}
 _THRUSTER = {"omega", "ua", "ua_est", "thrust", "thrust_cmd", "voltage"}
-_DOF = {"s", "phi", "minus_phi"}
+_DOF = {"s", "boundary_layer", "minus_boundary_layer"}
 
 # matplotlib's tab20: ten hues, each dark and light. A series and the one it is compared with
-# (command vs delivered, s vs phi, u_a vs its estimate) share a hue, dark vs light; components
+# (command vs delivered, s vs Phi, u_a vs its estimate) share a hue, dark vs light; components
 # and cases move the hue, so overlaid lines differ.
 PALETTE = np.array([[31, 119, 180], [174, 199, 232], [255, 127, 14], [255, 187, 120], [44, 160, 44],
                     [152, 223, 138], [214, 39, 40], [255, 152, 150], [148, 103, 189], [197, 176, 213],
@@ -34,7 +34,7 @@ PALETTE = np.array([[31, 119, 180], [174, 199, 232], [255, 127, 14], [255, 187, 
                     [199, 199, 199], [188, 189, 34], [219, 219, 141], [23, 190, 207], [158, 218, 229]],
                    dtype=np.uint8)
 _HUES = (0, 1, 2, 3, 4, 5, 6, 8, 9)    # grey (7) leaves dark and light too alike on a dark background
-_LIGHT = {"phi", "minus_phi", "thrust_cmd", "ua_est", "wrench_delivered", "ee_ideal"}
+_LIGHT = {"boundary_layer", "minus_boundary_layer", "thrust_cmd", "ua_est", "wrench_delivered", "ee_ideal"}
 _HUE_SHIFT = {"ua": 2, "ua_est": 2, "advance_speed": 4, "residual_wrench": 5, "qd": 2, "nu": 2}
 
 
@@ -89,12 +89,13 @@ def series_of(case):
         if a.ndim == 0 or a.shape[0] != T or a.dtype.kind not in "fiub":
             continue
         out[k] = a.reshape(T, -1).astype(float)
-    if "phi" in out:
-        out["minus_phi"] = -out["phi"]
+    if "boundary_layer" in out:
+        out["minus_boundary_layer"] = -out["boundary_layer"]
     if "coupling_wrench" in out and "wrench_delivered" in out and out["wrench_delivered"].shape[1] == 6:
         # what the thrusters leave of the arm's disturbance (Fig 6.20, 6.22, 6.24)
         out["residual_wrench"] = out["coupling_wrench"] + out["wrench_delivered"]
-    if "ee_error" not in out and "ee" in out and "ee_ideal" in out and out["ee"].shape == out["ee_ideal"].shape:
+    if ("ee_error" not in out and "ee" in out and "ee_ideal" in out
+            and out["ee"].shape == out["ee_ideal"].shape):
         out["ee_error"] = np.linalg.norm(out["ee"] - out["ee_ideal"], axis=1, keepdims=True)
     return out
 

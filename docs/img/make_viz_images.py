@@ -11,11 +11,11 @@ import tempfile
 from pathlib import Path
 
 import rerun.blueprint as rrb
+from urvm_mj.viz.recording import case_loggers
+from urvm_mj.viz.screenshot import screenshots
 
 from urvm_mj import viz
 from urvm_mj.experiments.registry import get
-from urvm_mj.viz.recording import case_loggers
-from urvm_mj.viz.screenshot import screenshots
 
 HERE = Path(__file__).resolve().parent
 PANELS = ("Fig 6.13 vehicle pose error, body frame", "Fig 6.14 s and boundary layers +-Phi: y",
@@ -29,10 +29,12 @@ def main(duration=10.0, at=1.5):
     panels = dict(viz.blueprints.panels(result.name, list(result.cases), logged, ideal=result.ideal_case,
                                         names=names, info=result.info))
     bp = rrb.Blueprint(
-        rrb.Horizontal(rrb.Spatial3DView(name=viz.blueprints.VIEW_3D, origin="world", eye_controls=viz.blueprints.EYE),
+        rrb.Horizontal(rrb.Spatial3DView(name=viz.blueprints.VIEW_3D, origin="world",
+                                         eye_controls=viz.blueprints.EYE),
                        rrb.Vertical(*[viz.blueprints.plot(p, panels[p]) for p in PANELS]),
                        column_shares=[1, 1]),
-        rrb.BlueprintPanel(state="collapsed"), rrb.SelectionPanel(state="collapsed"), rrb.TimePanel(state="collapsed"))
+        rrb.BlueprintPanel(state="collapsed"), rrb.SelectionPanel(state="collapsed"),
+        rrb.TimePanel(state="collapsed"))
     with tempfile.TemporaryDirectory() as tmp:
         rrd = viz.record(result, Path(tmp) / "station-keeping.rrd", blueprint=bp)
         whole, scene = screenshots(rrd, [(at, None), (at, viz.blueprints.VIEW_3D)])

@@ -9,7 +9,7 @@ from urvm_mj.thrusters import thruster_map
 
 @pytest.fixture(scope="module")
 def Lam():
-    return Plant().thruster_map()   # the MJCF layout (READING-NOTES #14)
+    return Plant().thruster_map()   # the MJCF layout (assumption A14)
 
 
 def test_even_split_is_exact_in_the_horizontal_plane(Lam, rng):

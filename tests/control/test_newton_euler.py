@@ -4,18 +4,19 @@ import pytest
 
 from urvm_mj import Plant
 from urvm_mj.control import Measurement, NewtonEulerPredictor
-from urvm_mj.model import URVM, ArticulatedBodyModel, rnea
+from urvm_mj.model import URVM, ArticulatedBodyModel
 
 
 @pytest.fixture(scope="module")
 def ne():
-    return NewtonEulerPredictor(ArticulatedBodyModel(URVM.thesis()), rnea)
+    return NewtonEulerPredictor(ArticulatedBodyModel(URVM.thesis()))
 
 
 def test_vehicle_inertia_is_rigid_plus_added_mass(ne):
     p = Plant(thrusters=False)
     ne.acceleration(Measurement.from_plant(p))
-    # Appendix E.1: m0 = 32 kg, I0 = diag(0.498, 0.878, 1.254), I_A = diag(16.54, 18, 115.8 | 2.654, 3.438, 0.249)
+    # Appendix E.1: m0 = 32 kg, I0 = diag(0.498, 0.878, 1.254),
+    # I_A = diag(16.54, 18, 115.8 | 2.654, 3.438, 0.249)
     expected = np.diag([48.54, 50.0, 147.8, 3.152, 4.316, 1.503])
     assert np.allclose(ne.Mv, expected, atol=1e-9)
 

@@ -10,10 +10,10 @@ def test_thesis_preset_numbers():
     assert g["x"].inertia_hat == pytest.approx(39.998, abs=1e-3)        # sqrt(36 x 44.44)
     assert g["psi"].inertia_hat == pytest.approx(1.430005, abs=1e-6)    # sqrt(1.287 x 1.5889)
     assert g["y"].beta == pytest.approx(1.111056, abs=1e-6)             # sqrt(44.44 / 36)
-    c = SMCGains.comparative()                                           # b bounds, READING-NOTES #10
+    c = SMCGains.comparative()                                           # b bounds, assumption A10
     assert c["x"].inertia_hat == pytest.approx(40.032, abs=1e-3)        # 1 / sqrt(0.0208 x 0.03)
     assert c["psi"].inertia_hat == pytest.approx(1.429906, abs=1e-6)     # 1 / sqrt(0.5828 x 0.8392)
-    assert c["x"].phi == 0.015 and c["x"].F_rel == 0.6 and c["x"].F == 0.0
+    assert c["x"].boundary_layer == 0.015 and c["x"].F_rel == 0.6 and c["x"].F == 0.0
     with pytest.raises(KeyError, match="'z'"):
         g["z"]
 
@@ -50,7 +50,7 @@ def test_comparative_bound_scales_with_f_hat():
 
 def test_sliding_condition_holds_for_any_plant_within_the_bounds(rng):
     """Outside the boundary layer, s s_dot <= -eta |s| for every f, b within the bounds (eq 6.8, 6.35)."""
-    g = AxisGains(36.0, 44.44, phi=0.02, F=1.0, eta=0.5)
+    g = AxisGains(36.0, 44.44, boundary_layer=0.02, F=1.0, reaching_gain=0.5)
     worst = -np.inf
     for _ in range(2000):
         e, e_dot = rng.uniform(-0.5, 0.5, 2)
@@ -58,20 +58,21 @@ def test_sliding_condition_holds_for_any_plant_within_the_bounds(rng):
         f = f_hat + rng.uniform(-1, 1) * g.F
         b = 1.0 / rng.uniform(g.inertia_min, g.inertia_max)
         u, s, _ = sliding_mode(g, e, e_dot, f_hat)
-        if abs(s) <= g.phi:
+        if abs(s) <= g.boundary_layer:
             continue
         s_dot = f + b * u + g.lam * e_dot                                 # eq 6.20 with a_d = 0
-        worst = max(worst, s * s_dot + g.eta * abs(s))
+        worst = max(worst, s * s_dot + g.reaching_gain * abs(s))
     assert worst <= 1e-12
 
 
 def test_gains_overridable_and_validated():
-    g = SMCGains.thesis().replace(phi=0.01).replace("psi", lam=2.0)
-    assert g["x"].phi == 0.01 and g["psi"].phi == 0.01 and g["psi"].lam == 2.0 and g["x"].lam == 3.14
+    g = SMCGains.thesis().replace(boundary_layer=0.01).replace("psi", lam=2.0)
+    assert g["x"].boundary_layer == 0.01 and g["psi"].boundary_layer == 0.01
+    assert g["psi"].lam == 2.0 and g["x"].lam == 3.14
     g = g.with_axis("z", AxisGains(100.0, 200.0))
     assert "z" in g
-    with pytest.raises(ValueError, match="phi"):
-        AxisGains(1.0, 2.0, phi=0.0)
+    with pytest.raises(ValueError, match="boundary_layer"):
+        AxisGains(1.0, 2.0, boundary_layer=0.0)
     with pytest.raises(ValueError, match="inertia_max"):
         AxisGains(2.0, 1.0)
     with pytest.raises(ValueError, match="unknown vehicle DOF"):

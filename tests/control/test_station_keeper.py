@@ -41,9 +41,10 @@ def test_wrench_is_the_sliding_mode_law_per_dof(est):
     g = SMCGains.thesis()
     for j, (d, col) in enumerate((("x", 0), ("y", 1), ("psi", 5))):
         u, s, _ = sliding_mode(g[d], e[col], m.nu[col], L["f_hat"][col])
-        assert L["wrench_cmd"][col] == pytest.approx(u, rel=1e-12) and L["s"][j] == pytest.approx(s, rel=1e-12)
+        assert L["wrench_cmd"][col] == pytest.approx(u, rel=1e-12)
+        assert L["s"][j] == pytest.approx(s, rel=1e-12)
     assert np.all(L["wrench_cmd"][[2, 3, 4]] == 0.0)
-    assert np.allclose(L["phi"], 0.02)
+    assert np.allclose(L["boundary_layer"], 0.02)
 
 
 def test_heading_error_wraps():
@@ -88,7 +89,7 @@ def test_model_inertia_option_places_the_controlled_accelerations():
     nu_dot = p.accelerations(tau=tau, wrench=L["wrench_cmd"]).nu_dot
     g = SMCGains.thesis()
     for j, (d, col) in enumerate((("x", 0), ("y", 1), ("psi", 5))):
-        want = -g[d].lam * m.nu[col] - L["k"][j] * np.clip(L["s"][j] / g[d].phi, -1, 1)
+        want = -g[d].lam * m.nu[col] - L["k"][j] * np.clip(L["s"][j] / g[d].boundary_layer, -1, 1)
         assert nu_dot[col] == pytest.approx(want, abs=1e-9)
     with pytest.raises(ValueError, match="inertia"):
         StationKeeper(URVM.thesis(), inertia="guess")

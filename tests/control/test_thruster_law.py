@@ -49,7 +49,7 @@ def test_voltage_law_is_eq_6_44_6_45():
     omega, cmd = 90.0, 5.0
     v = c(np.array([cmd]), np.array([omega]), 0.0)[0]
     wd = c.last["omega_d"][0]
-    km = P.k2 / P.kh * 0.0381          # k_m = k2 r j_m with r = 0.0381 ohm (READING-NOTES #5)
+    km = P.k2 / P.kh * 0.0381          # k_m = k2 r j_m with r = 0.0381 ohm (assumption A5)
     kb = P.k1 / P.k2
     g2 = propeller_loads(P, RHO, omega, 0.0)[1]
     i_a = g2 / km + (-1.0) * (omega - wd) / km                       # eq 6.44

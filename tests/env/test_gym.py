@@ -1,11 +1,9 @@
-"""The optional Gymnasium adapter (skipped without shimmy/gymnasium)."""
+"""The Gymnasium adapter (shimmy and gymnasium are in the ``test`` extra)."""
+import gymnasium
 import numpy as np
-import pytest
+import shimmy  # noqa: F401  (the adapter's dependency: a missing one fails here, not as a skip)
 
-pytest.importorskip("shimmy")
-gymnasium = pytest.importorskip("gymnasium")
-
-from urvm_mj.env.gym import make  # noqa: E402
+from urvm_mj.env.gym import make
 
 
 def test_gymnasium_env_checker_and_seeding():

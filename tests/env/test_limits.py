@@ -34,7 +34,7 @@ def test_steady_thrust_matches_integrated_thruster(voltage):
 
 def test_steady_thrust_reading_notes_reference_and_odd():
     p = HealeyParams()
-    # READING-NOTES: 10 V from rest settles near 3.9 N
+    # docs/assumptions.md: 10 V from rest settles near 3.9 N
     assert 3.8 < steady_thrust(p, 998.0, 10.0) < 4.0
     assert steady_thrust(p, 998.0, -VOLTAGE_LIMIT) == -steady_thrust(p, 998.0, VOLTAGE_LIMIT)
     assert steady_thrust(p, 998.0, 0.0) == 0.0

@@ -4,14 +4,21 @@ import mujoco
 import numpy as np
 import pytest
 from dm_control.rl import control
+from native_build import require_native
 
 import urvm_mj
 from urvm_mj import env
-from urvm_mj.experiments.pilot import SinusoidTorque
 from urvm_mj.hydro import Constant
+from urvm_mj.scenarios import SinusoidTorque
 
 N_STEPS = 8   # control steps of 10 ms
-BACKENDS = ["python"] + (["native"] if urvm_mj.plant.backends.native_available()[0] else [])
+
+
+@pytest.fixture(params=["python", "native"])
+def backend(request):
+    if request.param == "native":
+        require_native()   # skip without a native build (fail under CI)
+    return request.param
 
 
 def _actions(spec, seed, n=N_STEPS):
@@ -24,7 +31,6 @@ def _plant_vector(plant):
     return np.concatenate(([d.time], d.qpos, d.qvel, d.act))
 
 
-@pytest.mark.parametrize("backend", BACKENDS)
 def test_station_keeping_episode_equals_plant_stepped_directly(backend):
     current = (0.2, -0.1, 0.0)
     pilot = SinusoidTorque(amplitude=(2.5, 1.0, 0.5), frequency=(3.0, 2.0, 1.0))  # varies within a step
@@ -59,9 +65,9 @@ def test_station_keeping_episode_equals_plant_stepped_directly(backend):
     assert np.any(ref[-1] != ref[0])   # something moved (the comparison is not vacuous)
 
 
-@pytest.mark.parametrize("backend", BACKENDS)
 def test_reach_episode_equals_plant_stepped_directly_with_euler(backend):
-    e = env.load("reach", task_kwargs={"random": 3, "plant": urvm_mj.Plant(integrator="euler", backend=backend)})
+    plant = urvm_mj.Plant(integrator="euler", backend=backend)
+    e = env.load("reach", task_kwargs={"random": 3, "plant": plant})
     actions = _actions(e.action_spec(), 11)
     e.reset()
     for a in actions:
@@ -114,5 +120,4 @@ def test_reset_restores_reference_state():
         pass
     fresh = urvm_mj.Plant()
     assert np.array_equal(_plant_vector(ph.plant), _plant_vector(fresh))
-    with pytest.raises(NotImplementedError):
-        ph.copy()
+    # ph.copy() used to be refused; it now gives an independent copy (tests/env/test_env_inputs.py)

@@ -10,19 +10,6 @@ from urvm_mj import env
 SHORT = {"time_limit": 0.05}   # 5 control steps: episodes end inside the mixin's sequences
 
 
-def _has_control():
-    try:
-        import urvm_mj.control as c
-        import urvm_mj.model as m
-        return hasattr(c, "ThrusterDriver") and hasattr(m, "URVM")
-    except ImportError:
-        return False
-
-
-needs_control = pytest.mark.skipif(not _has_control(), reason="urvm_mj.control.ThrusterDriver / "
-                                   "urvm_mj.model.URVM not available yet")
-
-
 class _Mixin(test_utils.EnvironmentTestMixin):
     TASK = None
     TASK_KWARGS = {}
@@ -50,7 +37,6 @@ class ReachContract(_Mixin, absltest.TestCase):
     TASK = "reach"
 
 
-@needs_control
 class StationKeepingWrenchContract(_Mixin, absltest.TestCase):
     TASK = "station_keeping_wrench"
 
@@ -66,14 +52,15 @@ def test_tasks_and_load():
 
 def test_action_specs_are_the_documented_bounds():
     s = env.load("station_keeping").action_spec()
-    assert s.shape == (4,) and np.all(s.maximum == env.VOLTAGE_LIMIT) and np.all(s.minimum == -env.VOLTAGE_LIMIT)
+    assert s.shape == (4,)
+    assert np.all(s.maximum == env.VOLTAGE_LIMIT) and np.all(s.minimum == -env.VOLTAGE_LIMIT)
     r = env.load("reach").action_spec()
     np.testing.assert_array_equal(r.maximum, [5, 5, 5, 24, 24, 24, 24])
     np.testing.assert_array_equal(r.minimum, -r.maximum)
 
 
 @pytest.mark.parametrize("task", ["station_keeping", "reach",
-                                  pytest.param("station_keeping_wrench", marks=needs_control)])
+                                  "station_keeping_wrench"])
 def test_bad_actions_raise_before_any_physics(task):
     e = env.load(task, task_kwargs={"random": 0})
     e.reset()
@@ -110,8 +97,7 @@ def _same(a, b):
 
 @pytest.mark.parametrize("task,kw", [("station_keeping", {"pilot": "random", "random_current": 0.5}),
                                      ("reach", {"random_current": 0.3}),
-                                     pytest.param("station_keeping_wrench", {"pilot": "random"},
-                                                  marks=needs_control)])
+                                     ("station_keeping_wrench", {"pilot": "random"})])
 def test_same_seed_bit_identical_other_seed_differs(task, kw):
     a, b, c = _episode(task, 5, **kw), _episode(task, 5, **kw), _episode(task, 6, **kw)
     assert _same(a, b)
@@ -163,7 +149,8 @@ def test_reach_target_is_reachable_and_reward_in_range():
         assert np.linalg.norm(o["target"] - o["end_effector"]) >= 0.1
         joint1 = e.physics.named.data.xpos["link1"]
         assert np.linalg.norm(o["target"] - joint1) <= 3 * 0.298 + 1e-9   # within the arm's reach
-        np.testing.assert_allclose(o["to_target"], o["target"] - o["end_effector"], atol=1e-12)  # R = I at start
+        np.testing.assert_allclose(o["to_target"], o["target"] - o["end_effector"],
+                                   atol=1e-12)  # R = I at start
         ts = e.step(np.zeros(7))
         assert 0.0 <= ts.reward <= 1.0
 

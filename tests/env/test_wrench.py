@@ -4,12 +4,9 @@ import numpy as np
 import pytest
 
 import urvm_mj
-from urvm_mj import env
+from urvm_mj import control, env, model
 from urvm_mj.env import baselines
-from urvm_mj.experiments.pilot import THESIS
-
-control = pytest.importorskip("urvm_mj.control")
-model = pytest.importorskip("urvm_mj.model")
+from urvm_mj.scenarios import THESIS_TORQUES
 
 
 def test_episode_equals_plant_with_driver_stepped_directly():
@@ -30,7 +27,7 @@ def test_episode_equals_plant_with_driver_stepped_directly():
         for _ in range(10):
             s = p.state
             u0 = driver.shroud_speeds(s.nu, s.rotation)
-            p.step(tau=THESIS(s.t), voltage=driver(w, s.omega, s.t, u0=u0))
+            p.step(tau=THESIS_TORQUES(s.t), voltage=driver(w, s.omega, s.t, u0=u0))
     d1, d2 = e.physics.plant.data, p.data
     assert d1.time == d2.time
     for field in ("qpos", "qvel", "act"):

@@ -6,8 +6,8 @@ import matplotlib
 import numpy as np
 import pytest
 
-from urvm_mj.experiments.pilot import THESIS, PiecewiseTorque, SinusoidTorque
 from urvm_mj.experiments.station_keeping import figures, simulate
+from urvm_mj.scenarios import THESIS_TORQUES, PiecewiseTorque, SinusoidTorque
 
 matplotlib.use("Agg")
 DOFS = ("x", "y", "psi")
@@ -15,14 +15,15 @@ DOFS = ("x", "y", "psi")
 
 @pytest.fixture(scope="module")
 def thesis_run():
-    return simulate(tau=THESIS, duration=3.0, progress=False)
+    return simulate(tau=THESIS_TORQUES, duration=3.0, progress=False)
 
 
 @pytest.mark.slow
 def test_control_cuts_every_horizontal_error_by_100x(thesis_run):
     m = thesis_run.metrics
     for d in DOFS:
-        assert m[f"error_ratio_{d}_released_over_controlled"] >= 100, (d, m[f"error_ratio_{d}_released_over_controlled"])
+        ratio = m[f"error_ratio_{d}_released_over_controlled"]
+        assert ratio >= 100, (d, ratio)
 
 
 @pytest.mark.slow
@@ -54,7 +55,7 @@ def test_series_and_figures(thesis_run, tmp_path):
     import matplotlib.pyplot as plt
     c = thesis_run.case("controlled")
     T = len(c["t"])
-    assert c["s"].shape == c["phi"].shape == (T, 3) and thesis_run.info["dofs"] == list(DOFS)
+    assert c["s"].shape == c["boundary_layer"].shape == (T, 3) and thesis_run.info["dofs"] == list(DOFS)
     for name, width in (("wrench_cmd", 6), ("wrench_delivered", 6), ("thrust_cmd", 4), ("ua_est", 4),
                         ("error_body", 6), ("ee_ideal", 3), ("coupling_wrench", 6)):
         assert c[name].shape == (T, width), name

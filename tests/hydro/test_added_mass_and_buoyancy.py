@@ -1,8 +1,7 @@
 import numpy as np
 import pytest
 
-from urvm_mj.hydro import (added_mass_matrix, buoyancy_wrench, coriolis_wrench,
-                           relative_acceleration_bias)
+from urvm_mj.hydro import added_mass_matrix, buoyancy_wrench, coriolis_wrench, relative_acceleration_bias
 
 
 def test_coriolis_does_no_work(rng):

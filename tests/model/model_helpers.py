@@ -34,7 +34,8 @@ def assert_close(a, b, rel, what=""):
     a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
     scale = max(float(np.max(np.abs(b))) if b.size else 0.0, 1e-3)
     err = float(np.max(np.abs(a - b))) if b.size else 0.0
-    assert err <= rel * scale, f"{what}: max error {err:.3e} > {rel:.0e} x scale {scale:.3e}\n model {a}\n ref   {b}"
+    assert err <= rel * scale, (f"{what}: max error {err:.3e} > {rel:.0e} x scale {scale:.3e}\n"
+                                f" model {a}\n ref   {b}")
     return err / scale
 
 

@@ -4,13 +4,19 @@ import re
 
 import numpy as np
 import pytest
+from model_helpers import (
+    assert_close,
+    make_plant,
+    model_and_plant,
+    random_inputs,
+    random_state,
+)
 
 import urvm_mj
 from urvm_mj.hydro import coriolis_wrench
-from urvm_mj.model import URVM, ArticulatedBodyModel, Link, Thruster, Vehicle, dh_links, rnea
-from urvm_mj.model.aba import hydrodynamic_bias
-
-from model_helpers import model_and_plant, make_plant, assert_close, plant_accelerations, random_inputs, random_state
+from urvm_mj.model import URVM, ArticulatedBodyModel, Link, Model, Thruster, Vehicle, dh_links, rnea
+from urvm_mj.model.description import axis_rotation
+from urvm_mj.model.kinematics import hydrodynamic_bias
 
 
 def test_public_names():
@@ -19,10 +25,13 @@ def test_public_names():
 
 
 def test_model_source_never_imports_mujoco():
+    """Only the MJCF reader touches MuJoCo; the description, Model/Data and the algorithms are
+    plain numpy, and nothing in the model imports the plant."""
     src = pathlib.Path(urvm_mj.model.__file__).parent
     for f in src.glob("*.py"):
         text = f.read_text()
-        assert not re.search(r"^\s*(import|from)\s+mujoco", text, re.M), f"{f.name} imports mujoco"
+        imports_mujoco = bool(re.search(r"^\s*(import|from)\s+mujoco", text, re.M))
+        assert imports_mujoco == (f.name == "mjcf_read.py"), f"{f.name}: imports mujoco = {imports_mujoco}"
         assert "plant" not in re.findall(r"from \.\.(\w+)", text), f"{f.name} imports the plant"
 
 
@@ -30,14 +39,20 @@ def test_thesis_numbers():
     d = URVM.thesis()
     assert d.n_joints == 3 and d.n_thrusters == 4 and d.density == 998.0 and d.gravity == 9.81
     assert d.vehicle.mass == 32.0 and d.vehicle.hydro.displaced_mass == 32.0
-    np.testing.assert_array_equal(np.diag(d.vehicle.hydro.added_mass), [16.54, 18, 115.8, 2.654, 3.438, 0.249])
-    for l in d.links:
-        assert l.joint == "revolute" and l.a == 0.298 and l.mass == 1.0
+    np.testing.assert_array_equal(np.diag(d.vehicle.hydro.added_mass),
+                                  [16.54, 18, 115.8, 2.654, 3.438, 0.249])
+    for l in d.links:   # Table 5.1: a_{i-1} = 0.298 m, joint i along the link frame's z through its origin
+        assert l.joint == "revolute" and l.mass == 1.0
+        np.testing.assert_array_equal(l.pos, [0.298, 0, 0])
+        np.testing.assert_array_equal(l.axis, [0, 0, 1])
+        np.testing.assert_array_equal(l.anchor, [0, 0, 0])
         np.testing.assert_array_equal(np.diag(l.hydro.added_mass), [0, 0.1078, 0.1078, 0, 0.0017, 0.0017])
-    # about the joint, the link inertia is the thesis' 0.0137 (READING-NOTES #9)
-    m = ArticulatedBodyModel(d)
-    np.testing.assert_allclose(np.diag(m.bodies[1].I)[4:], [0.0137, 0.0137], atol=1e-12)
-    assert [l.alpha for l in d.links] == [0.0, -np.pi / 2, 0.0]
+    # about the joint, the link inertia is the thesis' 0.0137 (assumption A9)
+    m = Model(d)
+    np.testing.assert_allclose(np.diag(m.I[1])[4:], [0.0137, 0.0137], atol=1e-12)
+    # alpha_0, alpha_1, alpha_2 = 0, -pi/2, 0: each link frame is R_x(alpha) of its parent's
+    for l, alpha in zip(d.links, [0.0, -np.pi / 2, 0.0]):
+        np.testing.assert_allclose(l.rotation, axis_rotation(np.array([1.0, 0, 0]), alpha), atol=1e-15)
 
 
 def test_estimated_scales_coefficients_and_drops_terms():
@@ -57,12 +72,15 @@ def test_estimated_scales_coefficients_and_drops_terms():
     out = model.forward_dynamics(s, tau=[1, 0, 0])
     assert np.all(out.thrust == 0) and np.all(out.omega_dot == 0)
     # the only difference of the Coriolis flag, body by body: -C_A(nu_r) nu_r
-    full = ArticulatedBodyModel(d.estimated(scale=1.6, added_mass_coriolis=True, thrusters=True))
-    v, g, vf, af = np.array([0.3, -0.2, 0.1, 0.5, -0.4, 0.8]), np.array([0, 0.1, 9.8]), np.array([0.2, 0, 0.1]), np.zeros(3)
-    for b_full, b_est in zip(full.bodies, model.bodies):
+    full = Model(d.estimated(scale=1.6, added_mass_coriolis=True, thrusters=True))
+    est = model.model
+    v, g = np.array([0.3, -0.2, 0.1, 0.5, -0.4, 0.8]), np.array([0, 0.1, 9.8])
+    vf, af = np.array([0.2, 0, 0.1]), np.zeros(3)
+    for i in range(full.nb):
         nu_r = v - np.concatenate((vf, np.zeros(3)))
-        np.testing.assert_allclose(hydrodynamic_bias(b_full, v, g, vf, af) - hydrodynamic_bias(b_est, v, g, vf, af),
-                                   coriolis_wrench(b_full.hydro.added_mass, nu_r), atol=1e-13)
+        difference = hydrodynamic_bias(full, i, v, g, vf, af) - hydrodynamic_bias(est, i, v, g, vf, af)
+        np.testing.assert_allclose(difference,
+                                   coriolis_wrench(full.hydro[i].added_mass, nu_r), atol=1e-13)
 
 
 def test_scaled_estimate_matches_the_plant_of_its_own_mjcf():
@@ -71,7 +89,7 @@ def test_scaled_estimate_matches_the_plant_of_its_own_mjcf():
     plant = make_plant(e.to_mjcf())
     model = ArticulatedBodyModel(e)
     rng = np.random.default_rng(2)
-    for k in range(10):
+    for _ in range(10):
         s = random_state(rng, 3, 4)
         tau, volt, wrench, cur = random_inputs(rng, 3, 4)
         out, ref = model_and_plant(model, plant, s, tau, volt, wrench, cur)
@@ -85,12 +103,13 @@ def test_dry_has_no_fluid():
     d = URVM.thesis().dry()
     assert d.vehicle.hydro is None and all(l.hydro is None for l in d.links) and d.density == 0.0
     # no fluid: thrust vanishes whatever the propeller does
-    out = ArticulatedBodyModel(d).forward_dynamics(random_state(np.random.default_rng(3), 3, 4), voltage=np.ones(4) * 5)
+    s = random_state(np.random.default_rng(3), 3, 4)
+    out = ArticulatedBodyModel(d).forward_dynamics(s, voltage=np.ones(4) * 5)
     assert np.all(out.thrust == 0)
 
 
 def test_fixed_base_thesis_run_moves_only_joint_1():
-    """READING-NOTES reference (5.3.2): tau = [2.5, 0, 0] from rest at q = 0: joints 2, 3 stay put."""
+    """docs/assumptions.md reference (5.3.2): tau = [2.5, 0, 0] from rest at q = 0: joints 2, 3 stay put."""
     m = ArticulatedBodyModel(URVM.thesis(), fixed_base=True)
     s = urvm_mj.State(q=np.zeros(3), qd=np.zeros(3), omega=np.zeros(4), ua=np.zeros(4))
     out = m.forward_dynamics(s, tau=[2.5, 0, 0])
@@ -116,7 +135,8 @@ def test_deterministic_bit_identical():
     s = random_state(rng, 3, 4)
     tau, volt, wrench, cur = random_inputs(rng, 3, 4)
     a = m.forward_dynamics(s, tau=tau, voltage=volt, wrench=wrench, current=cur)
-    b = ArticulatedBodyModel(URVM.thesis()).forward_dynamics(s, tau=tau, voltage=volt, wrench=wrench, current=cur)
+    b = ArticulatedBodyModel(URVM.thesis()).forward_dynamics(s, tau=tau, voltage=volt, wrench=wrench,
+                                                             current=cur)
     for f in ("nu_dot", "qdd", "omega_dot", "ua_dot", "coupling_wrench", "I0", "beta0", "thrust"):
         assert np.array_equal(getattr(a, f), getattr(b, f))
 
@@ -147,7 +167,8 @@ def test_bad_joint_type():
 
 
 @pytest.mark.parametrize("inertia, match", [
-    (np.array([[1.0, 0.1, 0], [0.0, 1.0, 0], [0, 0, 1.0]]), r"not symmetric: I\[0,1\] = 0.1 but I\[1,0\] = 0.0"),
+    (np.array([[1.0, 0.1, 0], [0.0, 1.0, 0], [0, 0, 1.0]]),
+     r"not symmetric: I\[0,1\] = 0.1 but I\[1,0\] = 0.0"),
     ((1.0, 1.0, 0.0), "singular or not positive definite"),
     ((1.0, -1.0, 1.0), "singular or not positive definite"),
     ((0.1, 0.1, 1.0), "triangle inequality"),
@@ -157,7 +178,7 @@ def test_bad_inertia(inertia, match):
     with pytest.raises(ValueError, match=match):
         Vehicle(mass=1.0, inertia=inertia)
     with pytest.raises(ValueError, match="link 'arm'"):
-        Link(name="arm", joint="revolute", alpha=0, a=0, d=0, theta=0, mass=1.0, com=(0, 0, 0), inertia=inertia)
+        Link(name="arm", joint="revolute", mass=1.0, com=(0, 0, 0), inertia=inertia)
 
 
 def test_bad_masses_names_and_hydro():
@@ -191,7 +212,7 @@ def test_bad_call_arguments():
     with pytest.raises(ValueError, match="fixed-base model"):
         ArticulatedBodyModel(URVM.thesis(), fixed_base=True).forward_dynamics(s)
     with pytest.raises(ValueError, match="qdd must have 3 entries"):
-        rnea(m, s, np.zeros(6), np.zeros(2))
+        rnea(m.model, m.data, s, np.zeros(6), np.zeros(2))
     with pytest.raises(ValueError, match=r"tau .* is not finite: \[1.0, nan, 0.0\]"):
         m.forward_dynamics(s, tau=[1, np.nan, 0])
     with pytest.raises(ValueError, match="current a_f .* is not finite"):

@@ -8,13 +8,19 @@ coupling wrench.
 import mujoco
 import numpy as np
 import pytest
+from model_helpers import (
+    assert_close,
+    make_plant,
+    model_and_plant,
+    plant_accelerations,
+    random_inputs,
+    random_state,
+)
 
 import urvm_mj
 from urvm_mj.model import URVM, ArticulatedBodyModel
 from urvm_mj.plant.layer import callbacks
 from urvm_mj.state import quat_to_rotation
-
-from model_helpers import model_and_plant, make_plant, assert_close, plant_accelerations, random_inputs, random_state
 
 REL = 1e-8
 
@@ -169,7 +175,8 @@ def test_thesis_description_has_the_mjcf_parameters(thesis_plant):
     for i in range(1, a.model.nbody):
         np.testing.assert_allclose(a._rigid[i], b._rigid[i], atol=1e-15)
         np.testing.assert_allclose(a.model.body_pos[i], b.model.body_pos[i], atol=1e-15)
-        np.testing.assert_allclose(quat_to_rotation(a.model.body_quat[i]), quat_to_rotation(b.model.body_quat[i]),
+        np.testing.assert_allclose(quat_to_rotation(a.model.body_quat[i]),
+                                   quat_to_rotation(b.model.body_quat[i]),
                                    atol=1e-15)
 
 
@@ -177,6 +184,7 @@ def test_wet_thesis_matches_native_plant_backend():
     """The same comparison against the native (C plugin) plant backend, when it is built; its
     currents are Constant/Step/Pulse, so here a constant current (a_f = 0)."""
     import inspect
+
     from urvm_mj.hydro import Constant
     if "backend" not in inspect.signature(urvm_mj.Plant).parameters:
         pytest.skip("this Plant has a single backend")

@@ -6,11 +6,10 @@ says each term of the C layer is the thesis' law as the reference implements it.
 """
 import numpy as np
 import pytest
+from native_helpers import requires_native
 
 from urvm_mj import Plant
 from urvm_mj.hydro import Pulse, Step
-
-from native_helpers import requires_native
 
 pytestmark = requires_native
 

@@ -3,13 +3,12 @@ double-add guard, per-data inputs, no shared state."""
 import mujoco
 import numpy as np
 import pytest
+from native_helpers import requires_native
 
 import urvm_mj.native as native
 from urvm_mj import Plant
 from urvm_mj.hydro import Step
 from urvm_mj.plant.model_io import load_spec
-
-from native_helpers import requires_native
 
 pytestmark = requires_native
 
@@ -32,11 +31,13 @@ def _spec(**numerics):
 
 
 @pytest.mark.parametrize("numerics, message", [
-    ({"urvm__link2__added_mass": None}, r"body 'link2': missing hydrodynamic annotation\(s\) urvm:link2:added_mass"),
+    ({"urvm__link2__added_mass": None},
+     r"body 'link2': missing hydrodynamic annotation\(s\) urvm:link2:added_mass"),
     ({"urvm__vehicle__added_mass": [1, 2, 3]}, r"expected 6 \(diagonal\) or 36 \(full 6x6\) numbers, got 3"),
     ({"urvm__vehicle__added_mass": [1.0 if i == 1 else (2.0 if i % 7 == 0 else 0.0) for i in range(36)]},
      r"not symmetric: M\[0,1\] = 1 but M\[1,0\] = 0"),
-    ({"urvm__vehicle__added_mass": [1, 1, 1, 1, 1, -1]}, r"not positive semi-definite \(smallest eigenvalue -1\)"),
+    ({"urvm__vehicle__added_mass": [1, 1, 1, 1, 1, -1]},
+     r"not positive semi-definite \(smallest eigenvalue -1\)"),
     ({"urvm__vehicle__added_mass": [1, 1, float("nan"), 1, 1, 1]}, r"non-finite entry"),
     ({"urvm__link1__displaced_mass": [-1]}, r"displaced_mass must be one finite number >= 0 kg"),
     ({"urvm__vehicle__drag_coef": [1, 1]}, r"for a box needs 3 numbers"),
@@ -62,7 +63,8 @@ def test_check_reports_the_same_message_without_compiling_the_plugin():
 
 def test_plant_native_reports_bad_annotations_by_name():
     spec = _spec(urvm__link1__drag_coef=[1, 2])
-    with pytest.raises(ValueError, match=r"body 'link1': urvm:link1:drag_coef for a cylinder needs 1 number, got 2"):
+    message = r"body 'link1': urvm:link1:drag_coef for a cylinder needs 1 number, got 2"
+    with pytest.raises(ValueError, match=message):
         Plant(spec, backend="native")
 
 
@@ -228,9 +230,9 @@ def test_new_data_starts_with_zero_inputs_even_on_reused_memory():
 
 def test_shipped_native_mjcf_is_the_plant_model_with_the_plugin():
     """mjcf/urvm-native.xml (for MuJoCo's viewer and simulate) includes urvm.xml: same dynamics."""
-    import urvm_mj.mjcf
+    from urvm_mj.resources import mjcf_path
     native.load()
-    m = mujoco.MjModel.from_xml_path(str(urvm_mj.mjcf.path("urvm-native.xml")))
+    m = mujoco.MjModel.from_xml_path(str(mjcf_path("urvm-native.xml")))
     d = mujoco.MjData(m)
     p = Plant(backend="native")
     m.opt.integrator, m.opt.disableflags = p.model.opt.integrator, p.model.opt.disableflags
@@ -265,6 +267,7 @@ def test_c_drag_equals_the_python_force_law_over_wide_velocities():
     velocities spanning 1e-3..10 m/s and rad/s (small velocities alone hid a one-piece/two-piece
     quadrature mismatch of 4e-8 once)."""
     import ctypes
+
     import urvm_mj.native as native
     from urvm_mj.hydro import box_drag, cylinder_drag
     from urvm_mj.plant.annotations import BoxDrag
@@ -288,3 +291,46 @@ def test_c_drag_equals_the_python_force_law_over_wide_velocities():
                 ref = cylinder_drag(nu, g.center, g.axis, g.half_length, g.radius, g.coef, p.hydro.density)
             worst = max(worst, np.linalg.norm(out - ref) / np.linalg.norm(ref))
     assert worst < 1e-12
+
+
+def test_native_diagnostics_recomputed_in_python_are_the_forces_the_plugin_applied():
+    """With the native backend, hydro_wrenches() (and coupling_wrench(), from the same terms) are
+    recomputed with the Python laws (plant/native_layer.py says so). Here they are held against what
+    the plugin actually applied, at random moving states: the plugin's qfrc_passive (MuJoCo's own
+    passive forces are zero on this model: no springs, dampers or fluid) must be
+    sum_i J_i^T f_i(recomputed) + M_A qacc (hydro_wrenches' added-mass term includes -M_A,i J_i qacc)
+    plus J_0^T of the external wrench, and the plugin's change of M must be sum_i J_i^T M_A,i J_i."""
+    rng = np.random.default_rng(31)
+    p = Plant(backend="native")
+    m, d = p.model, p.data
+    worst_f = worst_m = 0.0
+    for _ in range(10):
+        p.set_state(eta=np.r_[rng.normal(0, 1, 3), rng.uniform(-0.6, 0.6, 3)], nu=rng.normal(0, 0.5, 6),
+                    q=rng.uniform(-1, 1, 3), qd=rng.normal(0, 1, 3), omega=rng.normal(0, 30, 4),
+                    ua=rng.normal(0, 0.2, 4), t=rng.uniform(0, 3))
+        p.set_current(Step(rng.normal(0, 0.3, 3), start=0.5, ramp=2.0))
+        wrench = rng.normal(0, 2, 6)
+        p.forward(tau=rng.normal(0, 1, 3), voltage=rng.normal(0, 5, 4), wrench=wrench)
+        wrenches = p.hydro_wrenches(evaluate=False)
+        recomputed = np.zeros(m.nv)
+        MA = np.zeros((m.nv, m.nv))
+        for bh in p.hydro.bodies:
+            _, J = p.layer.body_jacobian(m, d, bh.body_id)
+            recomputed += J.T @ sum(wrenches[bh.name].values())
+            MA += J.T @ bh.added_mass @ J
+        vb = p.hydro.vehicle_body_id
+        _, J0 = p.layer.body_jacobian(m, d, vb)
+        f = wrench[:3]
+        recomputed += J0.T @ np.r_[f, wrench[3:] + np.cross(m.body_ipos[vb], f)] + MA @ d.qacc
+        scale = np.max(np.abs(d.qfrc_passive))
+        worst_f = max(worst_f, np.max(np.abs(d.qfrc_passive - recomputed)) / scale)
+        dry = mujoco.MjData(m)
+        mujoco.mj_copyData(dry, m, d)
+        mujoco.mj_fwdPosition(m, dry)          # M built and factorised; the plugin runs later, in passive
+        M, M0 = np.zeros((m.nv, m.nv)), np.zeros((m.nv, m.nv))
+        mujoco.mj_fullM(m, d, M)
+        mujoco.mj_fullM(m, dry, M0)
+        worst_m = max(worst_m, np.max(np.abs(M - M0 - MA)) / np.max(np.abs(MA)))
+        assert scale > 1.0
+    assert worst_f < 1e-10, worst_f
+    assert worst_m < 1e-12, worst_m

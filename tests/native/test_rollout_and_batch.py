@@ -3,12 +3,11 @@ import mujoco
 import numpy as np
 import pytest
 from mujoco import rollout
+from native_helpers import requires_native
 
 from urvm_mj import Plant
 from urvm_mj.batch import initial_states, run_batch, with_annotation
 from urvm_mj.hydro import Constant, Pulse, Step
-
-from native_helpers import requires_native
 
 pytestmark = requires_native
 
@@ -18,9 +17,11 @@ CURRENTS = [Constant((0.4, 0.0, 0.0)), Step((0.0, 0.5, 0.1), start=0.05, ramp=0.
 
 def test_rollout_one_and_two_threads_are_bit_identical():
     p = Plant(integrator="rk4")
-    init = initial_states([p], currents=CURRENTS, wrenches=[None, [0, 0, 5, 0, 0, 1], None, [3, 0, 0, 0, 0, 0]])
+    init = initial_states([p], currents=CURRENTS,
+                          wrenches=[None, [0, 0, 5, 0, 0, 1], None, [3, 0, 0, 0, 0, 0]])
     ctrl = np.zeros((len(CURRENTS), 150, p.model.nu))
-    ctrl[:, :, p._thr_act] = np.linspace(-8, 8, len(CURRENTS) * p.n_thrusters).reshape(len(CURRENTS), 1, -1)
+    volts = np.linspace(-8, 8, len(CURRENTS) * p.n_thrusters).reshape(len(CURRENTS), 1, -1)
+    ctrl[:, :, p.thruster_actuator_ids] = volts
     one, _ = rollout.rollout(p.model, [mujoco.MjData(p.model)], init, ctrl)
     two, _ = rollout.rollout(p.model, [mujoco.MjData(p.model) for _ in range(2)], init, ctrl)
     assert np.all(np.isfinite(one))
@@ -55,7 +56,8 @@ def test_parameter_error_set_runs_and_orders_as_physics_says():
     spec, _ = load_spec(None)
     base = np.array(spec.numeric("urvm:vehicle:added_mass").data)
     scales = (0.5, 1.0, 2.0)
-    plants = [Plant(with_annotation(None, "urvm:vehicle:added_mass", base * s), thrusters=False) for s in scales]
+    plants = [Plant(with_annotation(None, "urvm:vehicle:added_mass", base * s), thrusters=False)
+              for s in scales]
     res = run_batch(plants, 50, wrenches=[[10.0, 0, 0, 0, 0, 0]] * 3, n_threads=2)
     u = res.nu[:, -1, 0]
     assert u[0] > u[1] > u[2] > 0
@@ -88,3 +90,79 @@ def test_batch_from_given_states_leaves_the_plant_alone():
         s = q.step(voltage=[3, 3, 0, 0], n=100)
         np.testing.assert_allclose(res.eta[k, -1], s.eta, atol=1e-13)
         np.testing.assert_allclose(res.nu[k, -1], s.nu, atol=1e-13)
+
+
+def test_D9_a_diverging_case_raises_like_plant_step():
+    """The audit's run: 1e6 V makes Plant.step raise; run_batch must too, naming the case and time."""
+    from urvm_mj import SimulationDiverged
+    p = Plant()
+    with pytest.raises(SimulationDiverged) as alone:
+        Plant().step(voltage=[1e6] * 4, n=20)
+    with pytest.raises(SimulationDiverged, match=r"run_batch case 1 of 2") as e:
+        run_batch(p, 20, voltage=[[0, 0, 0, 0], [1e6] * 4], wrenches=[None, None], n_threads=1)
+    assert np.all(np.isfinite(e.value.last_state.nu))
+    assert e.value.t == pytest.approx(alone.value.t, abs=1e-12)
+    from urvm_mj.plant.plant import STATE_BOUND
+    assert np.all(np.abs(e.value.last_state.omega) <= STATE_BOUND)
+
+
+def test_D9_a_case_diverging_at_its_first_step_reports_its_initial_state():
+    from urvm_mj import SimulationDiverged, State
+    s = State(nu=[0, 0, 0, 1e154, 0, 0], q=np.zeros(3), qd=np.zeros(3), omega=np.zeros(4), ua=np.zeros(4))
+    with pytest.raises(SimulationDiverged, match=r"case 0 of 1, step 1") as e:
+        run_batch(Plant(thrusters=False, drag=False), 5, states=[s])
+    assert e.value.last_state.nu[3] == 1e154 and e.value.last_state.t == 0.0
+
+
+@pytest.mark.parametrize("call, match", [
+    (lambda p: run_batch([], 10), r"plants is empty"),
+    (lambda p: run_batch(p, 10, currents=[]), r"currents is empty"),
+    (lambda p: run_batch(p, 10, currents=[Constant(), Constant()], wrenches=[[0] * 6] * 3),
+     r"per-case lists differ in length.*'currents': 2.*'wrenches': 3"),
+    (lambda p: run_batch([p, Plant(fixed_base=True)], 10), r"plants\[1\] has another model size"),
+    (lambda p: run_batch(p, 2.7), r"n_steps must be a whole number"),
+    (lambda p: run_batch(p, "10"), r"n_steps must be a whole number.*str"),
+    (lambda p: run_batch(p, 0), r"n_steps must be >= 1"),
+    (lambda p: run_batch(p, 10, n_threads=0), r"n_threads must be >= 1"),
+    (lambda p: run_batch(p, 10, states=[{"eta": [0] * 6}]), r"states\[0\] must be a urvm_mj.State.*dict"),
+    (lambda p: run_batch(p, 10, states={"eta": [0] * 6}), r"states must be a list"),
+    (lambda p: run_batch(p, 10, wrenches=[[0, 0, 0]]), r"wrenches\[0\]: wrench must be 6"),
+    (lambda p: run_batch(p, 10, voltage="5555"), r"voltage must be numbers, got str"),
+    (lambda p: run_batch(p, 10, tau=[[1, 2, 3], [1, 2]]), r"tau must be .* numbers"),
+    (lambda p: run_batch(p, 10, currents=[lambda t: (np.zeros(3), np.zeros(3))]),
+     r"currents\[0\]: a batch current must be a Constant, Step or Pulse"),
+    (lambda p: run_batch("plant", 10), r"plants\[0\] must be a urvm_mj.Plant"),
+])
+def test_D25_bad_batches_are_refused_naming_the_argument(call, match):
+    with pytest.raises(ValueError, match=match):
+        call(Plant())
+
+
+def test_D25_a_current_subclass_is_not_a_batch_current():
+    class Mine(Step):
+        def __call__(self, t):
+            return -super().__call__(t)[0], np.zeros(3)
+    with pytest.raises(ValueError, match=r"currents\[0\]"):
+        run_batch(Plant(), 5, currents=[Mine()])
+
+
+@pytest.mark.parametrize("integrator", ["rk4", "euler"])
+def test_low_batch_eta_nu_are_bit_identical_to_the_plant_stepped_alone(integrator):
+    """README: bit for bit. The Fossen-order unpacking is Plant.state's own formula."""
+    from urvm_mj import State
+    states = [State(eta=[0.1 * k, 0, 0.2, 0.3 * k, 0.2 - 0.1 * k, 0.5 * k],
+                    nu=[0.2 * k, -0.1, 0.05, 0.1, 0, 0.1], q=[0.1, 0.2, 0.3], qd=[0, 0.1, 0],
+                    omega=[10, 10, 0, 0], ua=[0, 0, 0, 0]) for k in range(3)]
+    res = run_batch(Plant(integrator=integrator), 120, states=states, voltage=[3, 3, 1, -1],
+                    currents=CURRENTS[:3], n_threads=2)
+    for k, s0 in enumerate(states):
+        q = Plant(integrator=integrator, current=CURRENTS[k])
+        q.set_state(s0)
+        for j in range(120):
+            s = q.step(voltage=[3, 3, 1, -1])
+            if j in (0, 59, 119):
+                np.testing.assert_array_equal(res.eta[k, j], s.eta)
+                np.testing.assert_array_equal(res.nu[k, j], s.nu)
+                np.testing.assert_array_equal(res.omega[k, j], s.omega)
+                np.testing.assert_array_equal(res.qd[k, j], s.qd)
+                assert res.t[k, j] == s.t

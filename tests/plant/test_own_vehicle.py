@@ -43,7 +43,8 @@ XML = f"""
     <numeric name="urvm:boom:added_mass" data="0 2.8 2.8 0 0.04 0.04"/>
     <numeric name="urvm:boom:displaced_mass" data="2.2"/>
     <numeric name="urvm:boom:drag_coef" data="1.0"/>
-    <numeric name="urvm:thruster" data="70.15 1133.2 17790 0.954 0.910 0.0381 2 0.5235987755982988 0.00445 1.75 1.2"/>
+    <numeric name="urvm:thruster"
+             data="70.15 1133.2 17790 0.954 0.910 0.0381 2 0.5235987755982988 0.00445 1.75 1.2"/>
   </custom>
 </mujoco>
 """

@@ -1,4 +1,4 @@
-"""Healey's thruster model (eq 4.22-4.45): against the thesis' own quadrant formulas, READING-NOTES'
+"""Healey's thruster model (eq 4.22-4.45): against the thesis' own quadrant formulas, docs/assumptions.md
 reference numbers, exact odd symmetry and finiteness everywhere."""
 import numpy as np
 import pytest
@@ -52,7 +52,7 @@ def _step(volts, duration=2.0, dt=1e-4):
 
 def test_ten_volt_step_reference_numbers():
     om, ua, thrust = _step(10.0)
-    # READING-NOTES: steady state near Omega = 120 rad/s, u_a = 2.06 m/s, thrust 3.9 N,
+    # docs/assumptions.md: steady state near Omega = 120 rad/s, u_a = 2.06 m/s, thrust 3.9 N,
     # overshoot to about 6.8 N some 50 ms after the step (a sanity range, not a target)
     assert 110 < om < 130
     assert 1.95 < ua < 2.15

@@ -21,7 +21,7 @@ def fixed():
 @pytest.fixture(scope="session")
 def thrusting():
     """Released vehicle with thrusters driven (different voltage per thruster), a constant
-    current, and control-style series (s, phi with named DOFs) so every part of the scene and
+    current, and control-style series (s, boundary_layer with named DOFs) so every part of the scene and
     the generic series path is exercised."""
     from urvm_mj import Plant
     plant = Plant(current=[0.1, -0.2, 0.05])
@@ -30,7 +30,7 @@ def thrusting():
                  record_every=5, progress=False)
     T = len(c["t"])
     c["s"] = np.stack([np.sin(10 * c["t"]), np.cos(10 * c["t"]), c["t"]], axis=1)
-    c["phi"] = np.full((T, 3), 0.02)
+    c["boundary_layer"] = np.full((T, 3), 0.02)
     c["wrench_cmd"] = np.tile(np.arange(6.0), (T, 1))
     res = ExperimentResult("station-keeping", {"controlled": c}, {}, model=plant.model,
                            info={"dofs": ["x", "y", "psi"], "current": [0.1, -0.2, 0.05]})

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from urvm_mj import Plant
-from urvm_mj.experiments.run_loop import record as sample
+from urvm_mj.records import record as sample
 from urvm_mj.viz import PlantLogger
 
 TAU = np.array([2.5, 0.0, 0.0])
@@ -21,7 +21,7 @@ def test_logged_run_is_the_bare_run_and_reads_back(tmp_path, read):
             expected.append(sample(bare))
     plant = Plant()
     with PlantLogger(plant, decimation=dec, path=tmp_path / "run.rrd", flush_every=2) as log:
-        for k in range(steps):
+        for _ in range(steps):
             log.step(tau=TAU, voltage=VOLTS)
     # logging (with its forward evaluations) leaves the trajectory bit-identical
     np.testing.assert_array_equal(plant.data.qpos, bare.data.qpos)

@@ -5,7 +5,9 @@ import pytest
 from urvm_mj import viz
 from urvm_mj.experiments.output import ExperimentOutput
 from urvm_mj.state import euler_to_rotation, quat_to_rotation
-from urvm_mj.viz import paths, scene as scn, series as ser
+from urvm_mj.viz import paths
+from urvm_mj.viz import scene as scn
+from urvm_mj.viz import series as ser
 
 
 def _quat_xyzw_to_R(q):
@@ -121,8 +123,8 @@ def test_thrust_arrows_current_and_control_series(tmp_path, thrusting, read):
     for j, dof in enumerate(["x", "y", "psi"]):
         _, s = rec.column(f"/series/controlled/s/{dof}", "Scalars:scalars")
         np.testing.assert_array_equal(np.array(s)[:, 0], c["s"][:, j])
-        _, lo = rec.column(f"/series/controlled/minus_phi/{dof}", "Scalars:scalars")
-        np.testing.assert_array_equal(np.array(lo)[:, 0], -c["phi"][:, j])
+        _, lo = rec.column(f"/series/controlled/minus_boundary_layer/{dof}", "Scalars:scalars")
+        np.testing.assert_array_equal(np.array(lo)[:, 0], -c["boundary_layer"][:, j])
     _, wz = rec.column("/series/controlled/wrench_cmd/Z", "Scalars:scalars")
     np.testing.assert_array_equal(np.array(wz)[:, 0], c["wrench_cmd"][:, 2])
     _, om = rec.column("/series/controlled/omega/sway_aft", "Scalars:scalars")
@@ -131,7 +133,8 @@ def test_thrust_arrows_current_and_control_series(tmp_path, thrusting, read):
 
 def test_sweep_case_goes_on_its_own_axis(tmp_path, read):
     from urvm_mj.experiments import ExperimentResult
-    sweep = {"t": np.zeros(4), "advance_speed": np.array([0.0, 0.5, 1.0, 1.5]), "thrust": np.array([4., 3, 2, 1])}
+    sweep = {"t": np.zeros(4), "advance_speed": np.array([0.0, 0.5, 1.0, 1.5]),
+             "thrust": np.array([4., 3, 2, 1])}
     step = {"t": np.array([0.0, 0.1, 0.2]), "thrust": np.array([0.0, 5.0, 4.0])}
     viz.record(ExperimentResult("thruster-step", {"step": step, "advance": sweep}, {}), tmp_path / "r.rrd")
     rec = read(tmp_path / "r.rrd")
@@ -148,7 +151,8 @@ def test_blueprint_is_written_and_grouped_like_the_thesis(mobile_rrd, mobile):
     assert len(reader.blueprints()) == 1
     from urvm_mj.viz.recording import case_loggers
     _, logged, names = case_loggers(mobile)
-    panels = dict(viz.blueprints.panels("mobile-base", list(mobile.cases), logged, ideal="ideal", names=names))
+    panels = dict(viz.blueprints.panels("mobile-base", list(mobile.cases), logged, ideal="ideal",
+                                        names=names))
     assert panels["Fig 5.7a joint 1 q1 (rad)"] == ["series/ideal/q/q1", "series/released/q/q1"]
     assert panels["Fig 5.5 coupling moment N (N m)"] == ["series/released/coupling_wrench/N"]
     # an experiment without a layout: one panel per series name, nothing dropped
@@ -164,11 +168,13 @@ def test_control_layouts_follow_the_controlled_dofs(thrusting):
     _, logged, names = case_loggers(result)
     p = dict(viz.blueprints.panels("station-keeping", ["controlled"], logged, names=names, info=result.info))
     assert p["Fig 6.14 s and boundary layers +-Phi: psi"] == [
-        "series/controlled/s/psi", "series/controlled/phi/psi", "series/controlled/minus_phi/psi"]
+        "series/controlled/s/psi", "series/controlled/boundary_layer/psi",
+        "series/controlled/minus_boundary_layer/psi"]
     assert p["Fig 6.15 commanded vs delivered wrench"] == [
         "series/controlled/wrench_cmd/X", "series/controlled/wrench_cmd/Y", "series/controlled/wrench_cmd/N"]
     assert "Fig 6.13 vehicle pose error, body frame" not in p     # no error_body here: no empty panel
-    p = dict(viz.blueprints.panels("thruster-control", ["controlled"], logged, names=names, info={"thruster": 2}))
+    p = dict(viz.blueprints.panels("thruster-control", ["controlled"], logged, names=names,
+                                   info={"thruster": 2}))
     assert p["Fig 6.8 propeller rate Omega (rad/s)"] == ["series/controlled/omega/sway_fwd"]
 
 
@@ -192,10 +198,11 @@ def test_lines_in_a_panel_have_distinct_colours(tmp_path, which, request, read):
     viz.record(result, tmp_path / "r.rrd")
     rec = read(tmp_path / "r.rrd")
     _, logged, names = case_loggers(result)
-    panels = viz.blueprints.panels(result.name, list(result.cases), logged, ideal=result.ideal_case, names=names,
+    panels = viz.blueprints.panels(result.name, list(result.cases), logged, ideal=result.ideal_case,
+                                   names=names,
                                    info=result.info)
     assert panels
-    for title, paths in panels:
-        colours = [rec.static("/" + p, "SeriesLines:colors")[0] for p in paths
-                   if not p.split("/")[2] == "minus_phi"]          # -phi shares phi's colour on purpose
+    for title, entity_paths in panels:
+        colours = [rec.static("/" + p, "SeriesLines:colors")[0] for p in entity_paths
+                   if not p.split("/")[2] == "minus_boundary_layer"]   # -Phi shares Phi's colour on purpose
         assert len(set(colours)) == len(colours), title

@@ -3,7 +3,8 @@ import mujoco
 import numpy as np
 import rerun as rr
 
-from urvm_mj.viz import Scene, paths, scene as scn
+from urvm_mj.viz import Scene, paths
+from urvm_mj.viz import scene as scn
 
 XML = """
 <mujoco>
@@ -20,7 +21,9 @@ XML = """
       <geom name="m" type="mesh" mesh="tet"/>
       <geom name="hidden" type="sphere" size="1" group="3"/>
       <site name="prop" pos="-0.3 0 0" quat="0 0 0 1"/>
-      <body name="arm" pos="0.3 0 0"><joint name="j" axis="0 0 1"/><geom type="box" size="0.1 0.01 0.01"/></body>
+      <body name="arm" pos="0.3 0 0">
+        <joint name="j" axis="0 0 1"/><geom type="box" size="0.1 0.01 0.01"/>
+      </body>
     </body>
   </worldbody>
   <actuator><general name="prop" site="prop" gear="1 0 0 0 0 0"/></actuator>
@@ -31,17 +34,21 @@ XML = """
 def test_every_geom_type_and_no_annotations(tmp_path):
     m = mujoco.MjModel.from_xml_string(XML)
     sc = Scene(m)
-    kinds = {name: type(scn.geom_archetype(m, g)).__name__ for geoms in sc.geoms.values() for name, g in geoms}
+    kinds = {name: type(scn.geom_archetype(m, g)).__name__
+             for geoms in sc.geoms.values() for name, g in geoms}
     assert kinds == {"floor": "Boxes3D", "b": "Boxes3D", "c": "Cylinders3D", "k": "Capsules3D",
-                     "s": "Ellipsoids3D", "e": "Ellipsoids3D", "m": "Mesh3D", "geom8": "Boxes3D"}   # unnamed: by id
+                     "s": "Ellipsoids3D", "e": "Ellipsoids3D", "m": "Mesh3D",
+                     "geom8": "Boxes3D"}   # unnamed: by id
     assert sc.thruster_names == ["prop"] and sc.vehicle_body == m.body("rov").id
     assert sc.joint_names == ["j"]
     qpos = np.tile(m.qpos0, (2, 1))
     qpos[1, 7] = np.pi / 2                               # the arm joint turns a quarter
     poses = sc.replay(qpos)
     np.testing.assert_allclose(poses.body_pos[0, m.body("rov").id], [0, 0, 1])
-    np.testing.assert_allclose(poses.body_quat[1, m.body("arm").id], [0, 0, np.sqrt(0.5), np.sqrt(0.5)], atol=1e-12)
-    np.testing.assert_allclose(poses.thruster_axis[0, 0], [-1, 0, 0], atol=1e-12)   # site turned 180 deg about z
+    np.testing.assert_allclose(poses.body_quat[1, m.body("arm").id], [0, 0, np.sqrt(0.5), np.sqrt(0.5)],
+                               atol=1e-12)
+    np.testing.assert_allclose(poses.thruster_axis[0, 0], [-1, 0, 0],
+                               atol=1e-12)   # site turned 180 deg about z
     np.testing.assert_allclose(poses.thruster_pos[0, 0], [-0.3, 0, 1], atol=1e-12)
     # sizes: MuJoCo half-length vs Rerun full length; capsule shifted to be centred
     arch = scn.geom_archetype(m, m.geom("k").id)

@@ -9,7 +9,8 @@ from urvm_mj.viz.screenshot import screenshots, vulkan_available
 
 pytestmark = [
     pytest.mark.slow,
-    pytest.mark.skipif(not vulkan_available(), reason="no Vulkan driver: apt-get install -y mesa-vulkan-drivers "
+    pytest.mark.skipif(not vulkan_available(),
+                       reason="no Vulkan driver: apt-get install -y mesa-vulkan-drivers "
                                                       "libvulkan1 (and WGPU_BACKEND=vulkan)"),
 ]
 

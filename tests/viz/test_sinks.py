@@ -31,7 +31,8 @@ def test_display_detection():
     assert sinks.display_available(env={}, platform="darwin")
 
 
-def test_spawn_without_display_writes_the_file_and_says_what_to_do(tmp_path, fixed, read, monkeypatch, capsys):
+def test_spawn_without_display_writes_the_file_and_says_what_to_do(tmp_path, fixed, read, monkeypatch,
+                                                                   capsys):
     _no_display(monkeypatch)
     called = []
     monkeypatch.setattr(sinks.rr, "spawn", lambda *a, **k: called.append(1))
@@ -47,6 +48,7 @@ def test_spawn_without_display_writes_the_file_and_says_what_to_do(tmp_path, fix
 
 def test_spawn_failure_falls_back_to_the_file(tmp_path, fixed, read, monkeypatch, capsys):
     monkeypatch.setenv("DISPLAY", ":99")
+    monkeypatch.setattr(sinks, "x_server_answers", lambda display, timeout=1.0: True)   # one that answers
 
     def broken(*a, **k):
         raise RuntimeError("Failed to find Rerun Viewer executable in PATH")
@@ -77,13 +79,15 @@ def _free_port():
 def test_serve_paced_stream_prints_url_and_writes_the_same_data(tmp_path, fixed, read, capsys):
     """serve + realtime: the paced slices add up to the same recording as one bulk write."""
     gp, wp = _free_port(), _free_port()
-    viz.record(fixed, tmp_path / "paced.rrd", sink="serve", realtime=True, serve_wait=0, grpc_port=gp, web_port=wp)
+    viz.record(fixed, tmp_path / "paced.rrd", sink="serve", realtime=True, serve_wait=0, grpc_port=gp,
+               web_port=wp)
     err = capsys.readouterr().err
     assert f"rerun+http://127.0.0.1:{gp}/proxy" in err and f"http://localhost:{wp}/" in err
     viz.record(fixed, tmp_path / "bulk.rrd")
     a, b = read(tmp_path / "paced.rrd"), read(tmp_path / "bulk.rrd")
     assert a.entities == b.entities
-    for p, comp in (("/series/fixed/qd/q1", "Scalars:scalars"), ("/world/fixed/link3", "Transform3D:quaternion")):
+    for p, comp in (("/series/fixed/qd/q1", "Scalars:scalars"),
+                    ("/world/fixed/link3", "Transform3D:quaternion")):
         ta, va = a.column(p, comp)
         tb, vb = b.column(p, comp)
         np.testing.assert_array_equal(ta, tb)
@@ -100,9 +104,11 @@ def test_serve_paced_stream_prints_url_and_writes_the_same_data(tmp_path, fixed,
 def test_cli_spawn_without_display_exits_zero(tmp_path):
     """The whole command: fixed-base (10 s simulated) with --rerun spawn and no display."""
     env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
-    p = subprocess.run([sys.executable, "-m", "urvm_mj.cli", "experiment", "fixed-base", "--out", str(tmp_path),
+    p = subprocess.run([sys.executable, "-m", "urvm_mj.cli", "experiment", "fixed-base", "--out",
+                        str(tmp_path),
                         "--rerun", "spawn", "--quiet"], env=env, capture_output=True, text=True, timeout=300)
     assert p.returncode == 0, p.stderr
     rrd = tmp_path / "fixed-base" / "recording.rrd"
     assert rrd.stat().st_size > 10_000
-    assert "no display" in p.stderr and f"rerun {rrd}`" in p.stderr      # names the final path, not the staging one
+    # names the final path, not the staging one
+    assert "no display" in p.stderr and f"rerun {rrd}`" in p.stderr

@@ -16,17 +16,17 @@ import numpy as np
 from mujoco import rollout
 
 from ..plant import Plant, backends
-
+from . import number
 
 FAST_REPEATS = 15   # best of at least this many for the rows that take milliseconds
 
 
 def add_arguments(p):
-    p.add_argument("--steps", type=int, default=2000, help="steps per configuration (default 2000)")
-    p.add_argument("--repeats", type=int, default=3, help="best of N repeats (default 3)")
-    p.add_argument("--threads", type=int, default=2, help="rollout threads (default 2)")
-    p.add_argument("--batch", type=int, default=64, help="rollout cases (default 64)")
-    p.add_argument("--closed-loop", type=float, default=0.0, metavar="SECONDS",
+    p.add_argument("--steps", type=number(), default=2000, help="steps per configuration (default 2000)")
+    p.add_argument("--repeats", type=number(), default=3, help="best of N repeats (default 3)")
+    p.add_argument("--threads", type=number(), default=2, help="rollout threads (default 2)")
+    p.add_argument("--batch", type=number(), default=64, help="rollout cases (default 64)")
+    p.add_argument("--closed-loop", type=number(float, 0), default=0.0, metavar="SECONDS",
                    help="also time SECONDS of closed-loop station keeping per backend (real-time factor)")
 
 
@@ -59,13 +59,13 @@ def run(args):
             plants["native"] = Plant(integrator=integ, backend="native")
         ref = plants["python"]
         volt = np.zeros(ref.model.nu)
-        volt[ref._thr_act] = 5.0
+        volt[ref.thruster_actuator_ids] = 5.0
 
         fns = {}
         for name, plant in plants.items():
-            def full(n, plant=plant):
+            def full(n, plant=plant, tau=tau, v=volt[plant.thruster_actuator_ids]):
                 plant.reset()
-                plant.step(tau=tau, voltage=volt[plant._thr_act], n=n)
+                plant.step(tau=tau, voltage=v, n=n)
             fns[name] = full
         dry_model = mujoco.MjModel.from_xml_path(ref.source)
         dry_model.opt.integrator = ref.model.opt.integrator
@@ -97,6 +97,9 @@ def run(args):
 
 
 def _rollout(m, volt, args):
+    if args.batch < 1 or args.threads < 1:    # mujoco.rollout crashes the process on zero cases
+        raise ValueError(f"rollout needs --batch >= 1 and --threads >= 1, got {args.batch} and "
+                         f"{args.threads}")
     d0 = mujoco.MjData(m)
     spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
     init = np.empty(mujoco.mj_stateSize(m, spec))
@@ -116,8 +119,9 @@ def _rollout(m, volt, args):
 
 
 def _closed_loop(seconds, native_ok):
-    from ..experiments.station_keeping import simulate
     import os
+
+    from ..experiments.station_keeping import simulate
     out = []
     for backend in (("native", "python") if native_ok else ("python",)):
         old = os.environ.get(backends.ENV)
@@ -139,11 +143,12 @@ def table(report):
     lines = [f"{'integrator':10s} {'backend':8s} {'us/step':>9s} {'steps/s':>9s} {'RTF':>7s} "
              f"{'dry us/step':>11s} {'x dry':>7s}"]
     for r in report["rows"]:
-        lines.append(f"{r['integrator']:10s} {r['backend']:8s} {r['us_per_step']:9.1f} {r['steps_per_s']:9.0f} "
-                     f"{r['realtime_factor']:7.2f} {r['dry_us_per_step']:11.1f} {r['ratio_to_dry']:7.2f}")
+        lines.append(f"{r['integrator']:10s} {r['backend']:8s} {r['us_per_step']:9.1f} "
+                     f"{r['steps_per_s']:9.0f} {r['realtime_factor']:7.2f} {r['dry_us_per_step']:11.1f} "
+                     f"{r['ratio_to_dry']:7.2f}")
     for r in report.get("rollout", []):
-        lines.append(f"rollout {r['integrator']}: {r['cases']} cases x {r['steps']} steps on {r['threads']} threads: "
-                     f"{r['steps_per_s']:.0f} steps/s")
+        lines.append(f"rollout {r['integrator']}: {r['cases']} cases x {r['steps']} steps on "
+                     f"{r['threads']} threads: {r['steps_per_s']:.0f} steps/s")
     for r in report.get("closed_loop", []):
         lines.append(f"station keeping ({r['backend']}): {r['sim_s']:g} s simulated in {r['wall_s']:.1f} s "
                      f"wall, real-time factor {r['realtime_factor']:.2f}")

@@ -3,21 +3,24 @@ import tempfile
 import time
 from pathlib import Path
 
-import numpy as np
+from . import number
 
 
 def add_arguments(p):
-    p.add_argument("--duration", type=float, default=10.0, help="simulated seconds of mobile-base (default 10, the experiment)")
-    p.add_argument("--live-steps", type=int, default=2000, help="plant steps of the live-logger run (default 2000)")
-    p.add_argument("--repeats", type=int, default=2, help="best of N live runs (default 2)")
-    p.add_argument("--decimation", type=int, default=10, help="log every N-th step (default 10, as the experiments)")
+    p.add_argument("--duration", type=number(float, 0, above=True), default=10.0,
+                   help="simulated seconds of mobile-base (default 10, the experiment)")
+    p.add_argument("--live-steps", type=number(), default=2000,
+                   help="plant steps of the live-logger run (default 2000)")
+    p.add_argument("--repeats", type=number(), default=2, help="best of N live runs (default 2)")
+    p.add_argument("--decimation", type=number(), default=10,
+                   help="log every N-th step (default 10, as the experiments)")
 
 
 def run(args):
     from .. import viz
     from ..experiments import mobile_base
-    from ..experiments.pilot import THESIS
     from ..plant import Plant
+    from ..scenarios import THESIS_TORQUES
 
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
@@ -35,7 +38,7 @@ def run(args):
                                   series=series) if series else None
             t0 = time.perf_counter()
             for _ in range(args.live_steps):
-                plant.step(tau=THESIS(plant.time))
+                plant.step(tau=THESIS_TORQUES(plant.time))
                 if log:
                     log.log()
             if log:
@@ -69,8 +72,10 @@ def table(r):
     return "\n".join([
         f"mobile-base {r['duration_s']:g} s, decimation {r['decimation']} ({r['samples']} samples, "
         f"{r['rrd_bytes'] / 1e6:.2f} MB .rrd)",
-        f"  run {r['run_s']:.2f} s, recording {r['record_s']:.3f} s -> overhead {100 * r['record_ratio']:.1f}% of the run",
-        f"  live PlantLogger, {r['live_steps']} steps: bare {r['live_bare_s']:.2f} s, logged {r['live_logged_s']:.2f} s "
+        f"  run {r['run_s']:.2f} s, recording {r['record_s']:.3f} s -> overhead "
+        f"{100 * r['record_ratio']:.1f}% of the run",
+        f"  live PlantLogger, {r['live_steps']} steps: bare {r['live_bare_s']:.2f} s, "
+        f"logged {r['live_logged_s']:.2f} s "
         f"-> overhead {100 * r['live_ratio']:.1f}%",
         f"    of which sampling the plant (forward + coupling wrench) {r['live_sample_s']:.3f} s, "
         f"sending to Rerun {r['live_send_s']:.3f} s ({100 * r['live_send_ratio']:.1f}% of the bare run)",

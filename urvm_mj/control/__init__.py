@@ -6,10 +6,11 @@ from . import allocation
 from .allocation import EvenSplit, PseudoInverse, allocator
 from .measurement import Measurement
 from .newton_euler import NewtonEulerPredictor
-from .smc import DOFS, AxisGains, SMCGains, sliding_acceleration, sliding_mode
+from .smc import DOFS, AxisGains, SMCGains, dof_index, sliding_acceleration, sliding_mode
 from .station_keeper import ABAPredictor, StationKeeper, ThrusterDriver, pose_error_body
 from .thruster_control import ThrustController, ThrustUnreachable, thrust_inverse, zoh_feedback_gain
 
 __all__ = ["allocation", "EvenSplit", "PseudoInverse", "allocator", "Measurement", "NewtonEulerPredictor",
-           "DOFS", "AxisGains", "SMCGains", "sliding_acceleration", "sliding_mode", "ABAPredictor", "StationKeeper", "ThrusterDriver",
-           "pose_error_body", "ThrustController", "ThrustUnreachable", "thrust_inverse", "zoh_feedback_gain"]
+           "DOFS", "dof_index", "AxisGains", "SMCGains", "sliding_acceleration", "sliding_mode",
+           "ABAPredictor", "StationKeeper", "ThrusterDriver", "pose_error_body", "ThrustController",
+           "ThrustUnreachable", "thrust_inverse", "zoh_feedback_gain"]

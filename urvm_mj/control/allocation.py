@@ -85,7 +85,8 @@ def _limits(limits, h):
     elif lim.shape == (2, h):
         lo, hi = lim
     else:
-        raise ValueError(f"thrust limits must be a number, (lo, hi) or a 2 x {h} array, got shape {lim.shape}")
+        raise ValueError(f"thrust limits must be a number, (lo, hi) or a 2 x {h} array, "
+                         f"got shape {lim.shape}")
     if np.any(lo > hi):
         raise ValueError(f"thrust limits: lower {lo.tolist()} above upper {hi.tolist()}")
     return lo, hi

@@ -11,15 +11,16 @@ from typing import Optional
 
 import numpy as np
 
+from ..checks import vector
 from ..state import State
 
 
 def _vec(x, n, name):
-    a = np.array(x, dtype=float).reshape(-1)
-    if n is not None and a.shape != (n,):
-        raise ValueError(f"Measurement.{name} must have {n} entries, got {a.size}")
-    if not np.all(np.isfinite(a)):
-        raise ValueError(f"Measurement.{name} is not finite: {a.tolist()}")
+    """A read-only float copy (no aliasing into the plant) of exactly ``n`` finite numbers (``n`` None:
+    any length), checked by ``checks.vector``."""
+    if x is None:
+        raise ValueError(f"Measurement.{name} is required")
+    a = vector(x, np.size(x) if n is None else n, f"Measurement.{name}", default_zero=False)
     a.setflags(write=False)
     return a
 

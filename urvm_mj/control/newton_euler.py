@@ -1,4 +1,4 @@
-"""The Newton-Euler comparator (thesis 6.5, after Dunnigan & Russell; READING-NOTES #15).
+"""The Newton-Euler comparator (thesis 6.5, after Dunnigan & Russell; assumption A15).
 
 Vehicle and arm are modelled separately, with the same estimated description as the
 articulated-body controller, and without a vehicle acceleration measurement (no IMU):
@@ -22,16 +22,21 @@ inertial and added-mass loads when the vehicle is accelerated, e.g. by a current
 """
 import numpy as np
 
+from ..model import rnea
 from ..state import State
 
 
 class NewtonEulerPredictor:
-    """f_hat (6,) for a Measurement, from ``rnea`` of an ArticulatedBodyModel (see module doc)."""
+    """f_hat (6,) for a Measurement, from ``rnea`` on an ArticulatedBodyModel's Model and Data
+    (see module doc)."""
 
-    def __init__(self, model, rnea):
-        self.model, self.rnea = model, rnea
+    def __init__(self, model):
+        self.model = model
         self.last = {}
         self._Mv_inv = None
+
+    def rnea(self, st, **kw):
+        return rnea(self.model.model, self.model.data, st, **kw)
 
     def _vehicle_inertia(self, n):
         """M_v from the RNEA at the reference configuration, at rest, in still water."""
@@ -40,8 +45,8 @@ class NewtonEulerPredictor:
         qdd = np.zeros(n)
 
         def w_and_c(nu_dot):
-            full = self.rnea(self.model, st, nu_dot=nu_dot, qdd=qdd, current=still)
-            arm = self.rnea(self.model, st, nu_dot=nu_dot, qdd=qdd, current=still, base_only_reaction=True)
+            full = self.rnea(st, nu_dot=nu_dot, qdd=qdd, current=still)
+            arm = self.rnea(st, nu_dot=nu_dot, qdd=qdd, current=still, base_only_reaction=True)
             return np.asarray(full.wrench) + np.asarray(arm.coupling_wrench)
 
         base = w_and_c(np.zeros(6))
@@ -56,11 +61,11 @@ class NewtonEulerPredictor:
         st = m.state()
         cur = m.current_or_still()
         z6 = np.zeros(6)
-        r0 = self.rnea(self.model, st, nu_dot=z6, qdd=np.zeros(n), current=cur)
+        r0 = self.rnea(st, nu_dot=z6, qdd=np.zeros(n), current=cur)
         tau0, W0 = np.asarray(r0.tau), np.asarray(r0.wrench)
         dT, dW = [], []
         for e in np.eye(n):
-            r = self.rnea(self.model, st, nu_dot=z6, qdd=e, current=cur)
+            r = self.rnea(st, nu_dot=z6, qdd=e, current=cur)
             dT.append(np.asarray(r.tau) - tau0)
             dW.append(np.asarray(r.wrench) - W0)
         M_arm = np.column_stack(dT)

@@ -1,4 +1,5 @@
-"""SISO sliding-mode control of one vehicle degree of freedom (thesis 6.2, eq 6.1-6.39, after Slotine & Li).
+"""SISO sliding-mode control of one vehicle degree of freedom (thesis 6.2, eq 6.1-6.39, after Slotine
+& Li).
 
 For a DOF with body-frame error e (position error R^T (p - p_d) for x, y, z; wrapped Euler-angle
 error for phi, theta, psi) and velocity error e_dot = nu_j - nu_d,j, the model is
@@ -9,20 +10,25 @@ nu_dot_j = f + b u_c (eq 6.11) with f_hat the predicted acceleration at zero con
     k     = beta (F + eta) + (beta - 1)(|f_hat| + |-a_d + lambda e_dot|)        (eq 6.35)
     u_c   = b_hat^-1 (-f_hat + a_d - lambda e_dot - k sat(s / Phi))             (eq 6.36-6.39)
 
-Units (READING-NOTES #10). b is an inverse inertia (1/kg, 1/(kg m^2)). ``AxisGains`` stores the
+Units (assumption A10). b is an inverse inertia (1/kg, 1/(kg m^2)). ``AxisGains`` stores the
 bounds of the inertia 1/b (kg, kg m^2): the main study's E.4 numbers are written that way
 (b_hat^-1 = sqrt(36 x 44.44) = 40 kg), the comparative study's as b itself
 (1/sqrt(0.0208 x 0.03) = 40 kg); the presets convert, so the same law serves both.
+
+Names: the thesis' reaching gain eta and boundary-layer width Phi are ``reaching_gain`` and
+``boundary_layer`` here (eta and phi are the pose and the roll angle everywhere else).
 """
 from dataclasses import dataclass, replace
 
 import numpy as np
 
-DOFS = ("x", "y", "z", "phi", "theta", "psi")
-ANGULAR = ("phi", "theta", "psi")
+from ..checks import scalar
+
+DOFS = ("x", "y", "z", "phi", "theta", "psi")   # the vehicle DOFs, in the order of eta and nu
 
 
 def dof_index(name):
+    """The column of DOF ``name`` in eta, nu and every body-frame 6-vector (wrench, error_body)."""
     if name not in DOFS:
         raise ValueError(f"unknown vehicle DOF {name!r}; DOFs are {DOFS}")
     return DOFS.index(name)
@@ -30,27 +36,24 @@ def dof_index(name):
 
 @dataclass(frozen=True)
 class AxisGains:
-    """Gains of one SISO controller. inertia_min/max bound 1/b (kg or kg m^2); F, eta in the DOF's
-    acceleration units (m/s^2 or rad/s^2); phi bounds s (m/s or rad/s); lam in 1/s.
+    """Gains of one SISO controller. inertia_min/max bound 1/b (kg or kg m^2); F and the reaching
+    gain eta (``reaching_gain``) in the DOF's acceleration units (m/s^2 or rad/s^2); the boundary
+    layer Phi (``boundary_layer``) bounds s (m/s or rad/s); lam in 1/s.
     The model-error bound is F + F_rel |f_hat| (E.4: F = 1 in the main study, 0.6 |f_hat| in the
     comparative one, |f_hat - 1.6 f_hat|)."""
     inertia_min: float
     inertia_max: float
     lam: float = 3.14
-    eta: float = 0.5
-    phi: float = 0.02
+    reaching_gain: float = 0.5     # eta of eq 6.35
+    boundary_layer: float = 0.02   # Phi of eq 6.36-6.37
     F: float = 1.0
     F_rel: float = 0.0
 
     def __post_init__(self):
-        for name in ("inertia_min", "inertia_max", "lam", "phi"):
-            v = getattr(self, name)
-            if not (np.isfinite(v) and v > 0):
-                raise ValueError(f"AxisGains.{name} must be a finite number > 0, got {v!r}")
-        for name in ("eta", "F", "F_rel"):
-            v = getattr(self, name)
-            if not (np.isfinite(v) and v >= 0):
-                raise ValueError(f"AxisGains.{name} must be a finite number >= 0, got {v!r}")
+        for name in ("inertia_min", "inertia_max", "lam", "boundary_layer"):
+            scalar(getattr(self, name), f"AxisGains.{name}", positive=True)
+        for name in ("reaching_gain", "F", "F_rel"):
+            scalar(getattr(self, name), f"AxisGains.{name}", nonneg=True)
         if self.inertia_max < self.inertia_min:
             raise ValueError(f"AxisGains: inertia_max {self.inertia_max} < inertia_min {self.inertia_min}")
 
@@ -80,8 +83,8 @@ def sliding_acceleration(g: AxisGains, e, e_dot, f_hat, a_d=0.0):
     acceleration the control must add, with s (eq 6.12) and k (eq 6.35)."""
     s = e_dot + g.lam * e                                                          # eq 6.12
     F = g.F + g.F_rel * abs(f_hat)
-    k = g.beta * (F + g.eta) + (g.beta - 1.0) * (abs(f_hat) + abs(-a_d + g.lam * e_dot))   # eq 6.35
-    return -f_hat + a_d - g.lam * e_dot - k * sat(s / g.phi), s, k
+    k = g.beta * (F + g.reaching_gain) + (g.beta - 1.0) * (abs(f_hat) + abs(-a_d + g.lam * e_dot))  # eq 6.35
+    return -f_hat + a_d - g.lam * e_dot - k * sat(s / g.boundary_layer), s, k
 
 
 def sliding_mode(g: AxisGains, e, e_dot, f_hat, a_d=0.0):
@@ -89,6 +92,14 @@ def sliding_mode(g: AxisGains, e, e_dot, f_hat, a_d=0.0):
     acceleration f_hat at zero control, desired acceleration a_d; u_c = b_hat^-1 a_c."""
     a_c, s, k = sliding_acceleration(g, e, e_dot, f_hat, a_d)
     return g.inertia_hat * a_c, s, k
+
+
+class MissingGains(KeyError, ValueError):
+    """No gains for a DOF: a KeyError to a mapping's caller, a ValueError (a wrong option value) to a
+    controller's (the way numpy's AxisError is both a ValueError and an IndexError)."""
+
+    def __str__(self):   # the message itself, not KeyError's repr of it
+        return str(self.args[0]) if self.args else ""
 
 
 class SMCGains:
@@ -104,7 +115,7 @@ class SMCGains:
 
     def __getitem__(self, dof):
         if dof not in self._axes:
-            raise KeyError(f"no sliding-mode gains for DOF {dof!r} (have {sorted(self._axes)}); "
+            raise MissingGains(f"no sliding-mode gains for DOF {dof!r} (have {sorted(self._axes)}); "
                            f"add them with gains.with_axis({dof!r}, AxisGains(...))")
         return self._axes[dof]
 
@@ -121,7 +132,7 @@ class SMCGains:
         return SMCGains({**self._axes, dof: gains})
 
     def replace(self, dofs=None, **changes):
-        """A copy with fields changed (e.g. phi=0.01), for all DOFs or for the DOFs named."""
+        """A copy with fields changed (e.g. boundary_layer=0.01), for all DOFs or for the DOFs named."""
         names = self._axes if dofs is None else ((dofs,) if isinstance(dofs, str) else dofs)
         return SMCGains({d: (replace(g, **changes) if d in names else g) for d, g in self._axes.items()})
 
@@ -136,6 +147,6 @@ class SMCGains:
     def comparative(cls):
         """Appendix E.4, comparative study (6.5): b bounds 0.0208-0.03 1/kg (surge, sway) and
         0.5828-0.8392 1/(kg m^2) (yaw), Phi 0.015, F = |f_hat - 1.6 f_hat| = 0.6 |f_hat|."""
-        kw = dict(lam=3.14, eta=0.5, phi=0.015, F=0.0, F_rel=0.6)
+        kw = dict(lam=3.14, reaching_gain=0.5, boundary_layer=0.015, F=0.0, F_rel=0.6)
         lin = AxisGains.from_b(0.0208, 0.03, **kw)
         return cls({"x": lin, "y": lin, "psi": AxisGains.from_b(0.5828, 0.8392, **kw)})

@@ -11,16 +11,19 @@ the measured state, the commanded joint torques and the current if known (Measur
 """
 import numpy as np
 
+from ..checks import scalar, vector
 from ..spatial3 import cross
 from ..state import euler_to_rotation
 from .allocation import allocator
 from .newton_euler import NewtonEulerPredictor
-from .smc import SMCGains, dof_index, sliding_acceleration
+from .smc import DOFS, MissingGains, SMCGains, dof_index, sliding_acceleration
 from .thruster_control import ThrustController
 
 
 def pose_error_body(eta, eta_d):
-    """[R^T (p - p_d), wrap(Theta - Theta_d)] (6,), R the vehicle's rotation at eta."""
+    """The pose error as seen in the body frame (6.2.4, eq 6.12): [R^T (p - p_d), wrap(Theta - Theta_d)]
+    (6,), R the vehicle's rotation at eta, the Euler-angle errors wrapped to [-pi, pi). The one
+    definition: the station keeper, the experiments' ``error_body`` and the tasks' ``pose_error``."""
     R = euler_to_rotation(eta[3:])
     ang = np.mod(eta[3:] - eta_d[3:] + np.pi, 2 * np.pi) - np.pi
     return np.concatenate((R.T @ (eta[:3] - eta_d[:3]), ang))
@@ -49,7 +52,7 @@ class ThrusterDriver:
         self.thrusters.reset()
 
     def shroud_speeds(self, nu, R, v_f=None):
-        """Each shroud's speed along its axis relative to the water, u0 of eq 4.44 (READING-NOTES #13)."""
+        """Each shroud's speed along its axis relative to the water, u0 of eq 4.44 (assumption A13)."""
         v, w = nu[:3], nu[3:]
         rel = v if v_f is None else v - R.T @ v_f
         return np.array([d @ (rel + cross(w, r)) for r, d in zip(self.positions, self.directions)])
@@ -81,6 +84,25 @@ class ABAPredictor:
         return np.linalg.inv(self.last["I0"])
 
 
+def controlled_dofs(dofs, gains):
+    """``dofs`` as a tuple of distinct vehicle DOF names that ``gains`` has gains for; anything else
+    refused naming ``dofs`` (a string is refused, not read letter by letter)."""
+    where = f"StationKeeper: dofs = {dofs!r}"
+    if isinstance(dofs, (str, bytes)):
+        raise ValueError(f"{where}: must be a sequence of DOF names such as ('x', 'y', 'psi'), not a string")
+    try:
+        dofs = tuple(dofs)
+    except TypeError:
+        raise ValueError(f"{where}: must be a sequence of DOF names from {DOFS}") from None
+    if not dofs or not all(isinstance(d, str) and d in DOFS for d in dofs) or len(set(dofs)) != len(dofs):
+        raise ValueError(f"{where}: need one or more distinct DOF names from {DOFS}")
+    for d in dofs:
+        if d not in gains:
+            raise MissingGains(f"{where}: no sliding-mode gains for DOF {d!r} (have {sorted(gains)}); "
+                               f"add them with gains.with_axis({d!r}, AxisGains(...))")
+    return dofs
+
+
 class StationKeeper:
     """keeper(measurement) -> thruster voltages, recomputed every ``period`` s and held between.
 
@@ -93,45 +115,57 @@ class StationKeeper:
     "model" (not in the thesis: the controlled DOFs' wrench u_C solves [B]_CC u_C = a_c with B the
     model's response to a control wrench, I0^-1 for "aba", M_v^-1 for "newton-euler"; the gains'
     beta, eta, F, Phi, lambda still set k and s. It separates model quality from the b_hat choice).
+    backend: "native" (the compiled update, ``control/native.py``; NativeUnavailable or NativeRefused
+    naming why when it cannot run), "python" (this module, the reference), or None (default: native
+    when the library is built and takes the configuration, else Python). ``backend`` and
+    ``backend_note`` say which runs and why. Both give the same voltages and ``last`` (to rounding).
     """
 
     def __init__(self, desc, gains=None, dofs=("x", "y", "psi"), model="aba", period=0.001, allocation="even",
-                 target=None, layout=None, voltage_limit=None, thrust_limit=None, k_fb=-1.0, discrete_gain=True,
-                 inertia="gains"):
-        from ..model import ArticulatedBodyModel, rnea
+                 target=None, layout=None, voltage_limit=None, thrust_limit=None, k_fb=-1.0,
+                 discrete_gain=True,
+                 inertia="gains", backend=None):
+        from ..model import ArticulatedBodyModel
         self.gains = SMCGains.thesis() if gains is None else gains
-        self.dofs = tuple(dofs)
+        self.dofs = controlled_dofs(dofs, self.gains)
         self.idx = np.array([dof_index(d) for d in self.dofs], dtype=int)
         self.axes = tuple(self.gains[d] for d in self.dofs)
         self._m_hat = np.array([g.inertia_hat for g in self.axes])
-        if not (np.isfinite(period) and period > 0):
-            raise ValueError(f"StationKeeper: period must be > 0 s, got {period!r}")
-        self.period = float(period)
+        self.period = scalar(period, "StationKeeper: period (s)", positive=True)
         self.desc = desc
         self.model = ArticulatedBodyModel(desc)
         if model == "aba":
             self.predictor = ABAPredictor(self.model)
         elif model == "newton-euler":
-            self.predictor = NewtonEulerPredictor(self.model, rnea)
+            self.predictor = NewtonEulerPredictor(self.model)
         else:
             raise ValueError(f"StationKeeper: model must be 'aba' or 'newton-euler', got {model!r}")
-        self.model_kind = model
         if inertia not in ("gains", "model"):
             raise ValueError(f"StationKeeper: inertia must be 'gains' or 'model', got {inertia!r}")
         self.inertia = inertia
         self.driver = ThrusterDriver(layout if layout is not None else desc, allocation=allocation,
                                      voltage_limit=voltage_limit, thrust_limit=thrust_limit, k_fb=k_fb,
                                      period=period, discrete_gain=discrete_gain)
-        self._target0 = None if target is None else np.asarray(target, dtype=float).reshape(6)
+        self._target0 = None if target is None else vector(target, 6, "StationKeeper: target (desired eta)",
+                                                           default_zero=False)
+        self._native = None
         self.reset()
+        self._native, self.backend, self.backend_note = _select_backend(self, backend)
 
     def reset(self):
         self.target = None if self._target0 is None else self._target0.copy()
         self.driver.reset()
         self._t0, self._k, self._volts = None, 0, None
         self.last = {}
+        if self._native is not None:
+            self._native.reset()
 
     def __call__(self, m):
+        if self._native is not None:
+            return self._native(self, m)
+        return self._python_call(m)
+
+    def _python_call(self, m):
         if self._t0 is None:
             self._t0 = m.t
             if self.target is None:
@@ -159,7 +193,27 @@ class StationKeeper:
         u0 = self.driver.shroud_speeds(m.nu, R, v_f)
         volts = self.driver(wrench, m.omega, m.t, u0=u0)
         d = self.driver.last
-        self.last = {"s": s, "phi": np.array([g.phi for g in self.axes]), "k": k, "f_hat": f_hat,
-                     "error_body": e, "wrench_cmd": wrench, "thrust_cmd": d["thrust_cmd"], "ua_est": d["ua_est"],
+        self.last = {"s": s, "boundary_layer": np.array([g.boundary_layer for g in self.axes]), "k": k,
+                     "f_hat": f_hat,
+                     "error_body": e, "wrench_cmd": wrench, "thrust_cmd": d["thrust_cmd"],
+                     "ua_est": d["ua_est"],
                      "omega_d": d["omega_d"], "voltage": volts}
         return volts
+
+
+def _select_backend(keeper, backend):
+    """(NativeKeeper or None, "native" | "python", why not native). backend None: native when the
+    library is built and takes the configuration, else Python; "native": native or an error
+    naming why not; "python": the reference implementation."""
+    if backend not in (None, "native", "python"):
+        raise ValueError(f"StationKeeper: backend must be 'native', 'python' or None, got {backend!r}")
+    if backend == "python":
+        return None, "python", "backend='python' asked for"
+    from ..native import NativeUnavailable
+    from .native import NativeKeeper, NativeRefused
+    try:
+        return NativeKeeper(keeper), "native", ""
+    except (NativeUnavailable, NativeRefused) as e:
+        if backend == "native":
+            raise
+        return None, "python", str(e)

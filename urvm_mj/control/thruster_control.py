@@ -9,7 +9,7 @@ estimate u_a^e of the axial inflow (the plant's u_a is never read):
     v_a = r i_a + k_b Omega_d                                                    (eq 6.45)
 
 With b_m = 0 (Appendix E.3) eq 4.29 gives r / k_m = kh / k2 and k_b = k1 / k2 (= 0.0619 V s/rad,
-the listed k_b), so the law is written with the identified k1, k2, kh only (READING-NOTES #4, #5).
+the listed k_b), so the law is written with the identified k1, k2, kh only (assumptions A4, A5).
 
 Discrete time. With the law held for a period dt (zero-order hold), the rate error obeys
 e_{k+1} = (exp(-k1 dt) - (1 - exp(-k1 dt)) kh |k_fb| / k1) e_k: k_fb = -1 (E.5, tuned with
@@ -128,7 +128,8 @@ class ThrustController:
         if not (self.period is None or self.period > 0):
             raise ValueError(f"ThrustController: period must be > 0 s or None, got {self.period}")
         if self.voltage_limit is not None and not self.voltage_limit > 0:
-            raise ValueError(f"ThrustController: voltage_limit must be > 0 V or None, got {self.voltage_limit}")
+            raise ValueError(f"ThrustController: voltage_limit must be > 0 V or None, "
+                             f"got {self.voltage_limit}")
         self._groups = _groups(self.params)
         dt = self.period if self.discrete_gain else None
         self._gain = np.array([zoh_feedback_gain(p, self.k_fb, dt) for p in self.params])
@@ -143,12 +144,18 @@ class ThrustController:
     def n(self):
         return len(self.params)
 
+    @property
+    def feedback_gain(self):
+        """The speed-error gain applied per thruster (k_fb, or its zero-order-hold equivalent); a copy."""
+        return self._gain.copy()
+
     def reset(self, ua_est=None):
         self.ua_est = np.zeros(self.n) if ua_est is None else np.array(ua_est, dtype=float).reshape(self.n)
         self._t = None
         self._tau_d = np.zeros(self.n)
         self._u0 = np.zeros(self.n)
-        self.last = {"thrust_cmd": np.zeros(self.n), "ua_est": self.ua_est.copy(), "omega_d": np.zeros(self.n),
+        self.last = {"thrust_cmd": np.zeros(self.n), "ua_est": self.ua_est.copy(),
+                     "omega_d": np.zeros(self.n),
                      "voltage": np.zeros(self.n)}
 
     def _ua_dot(self, ua):
@@ -165,13 +172,13 @@ class ThrustController:
             raise ValueError(f"ThrustController: time went backwards ({self._t} -> {t}); call reset()")
         n = int(np.ceil(span / 0.001 - 1e-9)) if span > 0 else 0
         u = self.ua_est
-        for _ in range(n):
+        for _ in range(n):   # classic RK4; its stages are d1..d4 (k1..k4 are Healey's parameters here)
             h = span / n
-            k1 = self._ua_dot(u)
-            k2 = self._ua_dot(u + 0.5 * h * k1)
-            k3 = self._ua_dot(u + 0.5 * h * k2)
-            k4 = self._ua_dot(u + h * k3)
-            u = u + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+            d1 = self._ua_dot(u)
+            d2 = self._ua_dot(u + 0.5 * h * d1)
+            d3 = self._ua_dot(u + 0.5 * h * d2)
+            d4 = self._ua_dot(u + h * d3)
+            u = u + h / 6.0 * (d1 + 2 * d2 + 2 * d3 + d4)
         self.ua_est, self._t = u, t
 
     def omega_desired(self, thrust_cmd, ua):

@@ -18,9 +18,17 @@ if "MUJOCO_GL" not in os.environ and not os.environ.get("DISPLAY"):
 
 from .limits import TORQUE_LIMIT, VOLTAGE_LIMIT, steady_thrust, wrench_bounds  # noqa: E402
 from .physics import URVMPhysics  # noqa: E402
-from .tasks import (CONTROL_TIMESTEP, DEFAULT_TIME_LIMIT, Reach, StationKeeping,  # noqa: E402
-                    StationKeepingWrench, measurements, reach, station_keeping,
-                    station_keeping_wrench)
+from .tasks import (  # noqa: E402
+    CONTROL_TIMESTEP,
+    DEFAULT_TIME_LIMIT,
+    Reach,
+    StationKeeping,
+    StationKeepingWrench,
+    measurements,
+    reach,
+    station_keeping,
+    station_keeping_wrench,
+)
 
 _FACTORIES = {
     "station_keeping": station_keeping,

@@ -102,7 +102,8 @@ def main(argv=None):
     ap.add_argument("--pilot", default="thesis", choices=("thesis", "random", "none"))
     ap.add_argument("--random-current", type=float, default=None)
     ap.add_argument("--policies", default="smc,zero")
-    ap.add_argument("--task", default="station_keeping_wrench", choices=("station_keeping_wrench", "station_keeping"))
+    ap.add_argument("--task", default="station_keeping_wrench",
+                    choices=("station_keeping_wrench", "station_keeping"))
     a = ap.parse_args(argv)
     ek = {"time_limit": a.time_limit}
     if a.control_timestep:

@@ -19,5 +19,6 @@ def make(task_name, *, task_kwargs=None, environment_kwargs=None, render_mode=No
         raise ImportError("urvm_mj.env.gym needs shimmy and gymnasium: pip install 'urvm-mj[gym]' "
                           f"(or pip install 'shimmy>=2.0' 'gymnasium>=1.0'); {e}") from e
     from . import load
-    return DmControlCompatibilityV0(load(task_name, task_kwargs=task_kwargs, environment_kwargs=environment_kwargs),
+    return DmControlCompatibilityV0(load(task_name, task_kwargs=task_kwargs,
+                                         environment_kwargs=environment_kwargs),
                                     render_mode=render_mode, render_kwargs=render_kwargs)

@@ -9,10 +9,14 @@ wrench at the vehicle CoM) is either an array held for the whole control step or
 ``f(physics) -> array`` evaluated before every substep (a pilot's torque profile of time, a
 low-level thruster controller reading the propeller rates).
 
-No model is compiled here: the Physics wraps the Plant's data (MuJoCo cannot compile while
-the Plant's Python callbacks are installed, and the Plant installs them only inside its calls;
-every MuJoCo computation below runs inside ``urvm_mj.plant.layer.callbacks()``).
+No model is compiled here: the Physics wraps the Plant's own model and data, whose hydrodynamic
+layer is registered with the callback dispatcher (``urvm_mj.plant.dispatch``); every MuJoCo
+computation below runs inside ``urvm_mj.plant.layer.callbacks()``, which raises what user code
+raised inside it.
 """
+import copy
+import threading
+
 import mujoco
 import numpy as np
 from dm_control import mujoco as dm_mujoco
@@ -54,10 +58,14 @@ class URVMPhysics(dm_mujoco.Physics):
     def set_control(self, control):
         """The MJCF actuator vector ``ctrl`` (joint motors tau1..tau3 in N m, then thruster
         voltages in V, in the model's actuator order) held for the next ``step`` calls."""
-        c = np.asarray(control, dtype=float).reshape(-1)
+        raw = np.asarray(control)
+        if raw.dtype.kind not in "biuf":     # complex, strings: never coerced (float() drops imag)
+            raise ValueError(f"set_control: actuator values must be real numbers, got {raw.dtype} "
+                             f"values {raw.tolist()!r}")
+        c = raw.astype(float).reshape(-1)
         if c.shape != (self.model.nu,):
-            raise ValueError(f"set_control: expected {self.model.nu} actuator values "
-                             f"({', '.join(self.model.id2name(i, 'actuator') for i in range(self.model.nu))}), "
+            names = ", ".join(self.model.id2name(i, "actuator") for i in range(self.model.nu))
+            raise ValueError(f"set_control: expected {self.model.nu} actuator values ({names}), "
                              f"got {c.size}")
         self.set_inputs(tau=c[self._motor_ids()], voltage=c[self._plant._thr_act])
 
@@ -109,9 +117,29 @@ class URVMPhysics(dm_mujoco.Physics):
         with self.model.disable("actuation"):
             self.forward()
 
+    # -- copies -----------------------------------------------------------------------------
+    # dm_control's Physics pickles its MjData alone; here the state is the Plant (its hydrodynamic
+    # layer, thruster states, current, the plugin's own data), so copies carry a copy of the Plant.
+    def __getstate__(self):
+        return {"plant": self._plant, "inputs": self._inputs}
+
+    def __setstate__(self, state):
+        if not hasattr(self, "_contexts_lock"):     # made in Physics.__new__, which unpickling may skip
+            self._contexts_lock = threading.Lock()
+        URVMPhysics.__init__(self, state["plant"])
+        self._inputs = state["inputs"]
+
     def copy(self, share_model=False):
-        raise NotImplementedError("URVMPhysics wraps one Plant's data; build another environment "
-                                  "(urvm_mj.env.load) instead of copying its physics")
+        """An independent physics over a deep copy of the Plant (same state, steps bit-identically;
+        inputs set with ``set_inputs`` are kept). The copy always has its own model: a Plant owns
+        its MjModel and plugin state, so ``share_model`` (dm_control's optimisation for callers
+        such as inverse kinematics) cannot be honoured and is not needed for a correct copy."""
+        new = URVMPhysics(copy.deepcopy(self._plant))
+        new._inputs = self._inputs
+        return new
+
+    def __copy__(self):
+        return self.copy()     # never two physics stepping one Plant
 
     # -- what a vehicle measures ------------------------------------------------------------
     def vehicle_quaternion(self):

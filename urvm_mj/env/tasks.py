@@ -13,6 +13,7 @@ terms; see each task). All randomness comes from the task's seeded ``random`` (a
 ``numpy.random.RandomState``): the same seed gives bit-identical episodes.
 """
 import collections
+import numbers
 
 import mujoco
 import numpy as np
@@ -21,10 +22,12 @@ from dm_control.suite import base
 from dm_control.utils import rewards
 from dm_env import specs
 
-from ..experiments.pilot import THESIS, PiecewiseTorque, SinusoidTorque
+from .. import scenarios
+from ..checks import count, scalar, vector
+from ..control import ThrusterDriver, pose_error_body
 from ..hydro import Constant
+from ..model import URVM
 from ..plant import Plant
-from ..state import quat_to_rotation
 from .limits import TORQUE_LIMIT, VOLTAGE_LIMIT, steady_thrust, wrench_bounds
 from .physics import URVMPhysics
 
@@ -36,17 +39,13 @@ POSITION_TOLERANCE, POSITION_MARGIN = 0.01, 0.1      # m
 ATTITUDE_TOLERANCE, ATTITUDE_MARGIN = np.deg2rad(1.0), 0.1   # rad
 REACH_TOLERANCE, REACH_MARGIN = 0.02, 0.3            # m
 
-# Randomised pilot ("random"): per joint, tau_j = a_j sin(2 pi f_j t + phase_j) with
-RANDOM_PILOT_AMPLITUDE = (2.5, 1.0, 1.0)   # N m, a_j ~ U(0, max_j)  (joint 1: the thesis' 2.5)
-RANDOM_PILOT_FREQUENCY = (0.1, 1.0)        # Hz, f_j ~ U(lo, hi); phase_j ~ U(0, 2 pi)
-
-
-def _wrap(a):
-    return (np.asarray(a) + np.pi) % (2.0 * np.pi) - np.pi
-
 
 def _check_action(action, spec, labels):
-    a = np.asarray(action, dtype=float)
+    raw = np.asarray(action)
+    if raw.dtype.kind not in "biuf":     # complex, strings, objects: never coerced (float() drops imag)
+        raise ValueError(f"action must be real numbers ({', '.join(labels)}), got {raw.dtype} values "
+                         f"{raw.tolist()!r}")
+    a = raw.astype(float)
     if a.shape != spec.shape:
         raise ValueError(f"action must have shape {spec.shape} ({', '.join(labels)}), got shape {a.shape}")
     bad = ~np.isfinite(a)
@@ -75,6 +74,19 @@ def measurements(physics):
     return obs
 
 
+def _seed(random):
+    """The task's ``random`` option: None (fresh entropy), a seed (a whole number in [0, 2**32)) or
+    a ``numpy.random.RandomState``; anything else refused naming ``random`` (numpy would say
+    "Cannot cast scalar from dtype('float64')" for 2.5)."""
+    if random is None or isinstance(random, np.random.RandomState):
+        return random
+    if isinstance(random, (bool, np.bool_)) or not isinstance(random, numbers.Integral) \
+            or not 0 <= random < 2**32:
+        raise ValueError(f"random must be None, a seed (a whole number in [0, 2**32)) or a "
+                         f"numpy.random.RandomState, got {type(random).__name__} {random!r}")
+    return int(random)
+
+
 class URVMTask(base.Task):
     """Common part: the current (fixed or drawn per episode) and the measurements.
 
@@ -84,9 +96,12 @@ class URVMTask(base.Task):
     """
 
     def __init__(self, random=None, current=None, random_current=None):
-        super().__init__(random=random)
-        if random_current is not None and not (np.isfinite(random_current) and random_current >= 0):
-            raise ValueError(f"random_current must be a maximum speed >= 0 m/s or None, got {random_current!r}")
+        super().__init__(random=_seed(random))
+        if random_current is not None:
+            try:
+                random_current = scalar(random_current, "random_current", nonneg=True)
+            except ValueError as e:
+                raise ValueError(f"{e} (random_current is a maximum speed >= 0 m/s, or None)") from None
         self._current = current
         self._random_current = random_current
         self.episode_current = None
@@ -112,7 +127,8 @@ class StationKeeping(URVMTask):
     Action: the four thruster armature voltages (V), each in [-VOLTAGE_LIMIT, VOLTAGE_LIMIT].
     Pilot: joint torques tau(t) evaluated at every physics substep; ``pilot`` is "thesis"
       (5.3.2: 2.5 N m on joint 1 until t = 2 s, then 0.01 N m), "random" (a sinusoid per joint
-      drawn each episode, see RANDOM_PILOT_*), "none", or any callable t -> tau.
+      drawn each episode, see ``urvm_mj.scenarios.RANDOM_PILOT_*``), "none", or any callable
+      t -> tau (``urvm_mj.scenarios.pilot``).
     Reward: tolerance(|p - p0|, (0, 1 cm), margin 0.1 m) * tolerance(angle(R0^T R), (0, 1 deg),
       margin 0.1 rad): position and full attitude (heading included) of the vehicle.
     Extra observations: pose_error = [R^T (p - p0), wrapped euler - euler0] (body frame, as the
@@ -122,35 +138,21 @@ class StationKeeping(URVMTask):
 
     def __init__(self, random=None, pilot="thesis", current=None, random_current=None):
         super().__init__(random=random, current=current, random_current=random_current)
-        if not (callable(pilot) or pilot in ("thesis", "random", "none")):
-            raise ValueError(f"pilot must be 'thesis', 'random', 'none' or a callable t -> tau, got {pilot!r}")
-        self._pilot_option = pilot
+        self._pilot_option = scenarios.check_pilot(pilot)
         self.pilot = None
         self._eta0 = np.zeros(6)
         self._quat0 = np.array([1.0, 0.0, 0.0, 0.0])
 
-    def _draw_pilot(self, n):
-        opt = self._pilot_option
-        if callable(opt):
-            return opt
-        if opt == "thesis":
-            if n != 3:
-                raise ValueError(f"pilot='thesis' drives a 3-joint arm; this plant has {n} joints")
-            return THESIS
-        if opt == "none":
-            return PiecewiseTorque(breaks=(), taus=(np.zeros(n),))
-        amax = np.resize(np.asarray(RANDOM_PILOT_AMPLITUDE, dtype=float), n)
-        return SinusoidTorque(amplitude=tuple(self.random.uniform(0.0, amax)),
-                              frequency=tuple(self.random.uniform(*RANDOM_PILOT_FREQUENCY, size=n)),
-                              phase=tuple(self.random.uniform(0.0, 2.0 * np.pi, size=n)))
-
     def pilot_torque(self, physics):
         if self.pilot is None:   # before the first episode (observation_spec)
             return np.zeros(physics.plant.n_joints)
-        return np.asarray(self.pilot(physics.time()), dtype=float).reshape(physics.plant.n_joints)
+        t = physics.time()
+        n = physics.plant.n_joints
+        return vector(self.pilot(t), n, f"the pilot's joint torques {self.pilot!r}(t={t:g})",
+                      default_zero=False)
 
     def initialize_episode(self, physics):
-        self.pilot = self._draw_pilot(physics.plant.n_joints)
+        self.pilot = scenarios.pilot(self._pilot_option, physics.plant.n_joints, self.random)
         super().initialize_episode(physics)
         s = physics.plant.state
         self._eta0 = s.eta.copy()
@@ -172,9 +174,7 @@ class StationKeeping(URVMTask):
 
     # -- observation, reward ----------------------------------------------------------------
     def pose_error(self, physics):
-        s = physics.plant.state
-        R = quat_to_rotation(physics.vehicle_quaternion())
-        return np.concatenate((R.T @ (s.eta[:3] - self._eta0[:3]), _wrap(s.eta[3:] - self._eta0[3:])))
+        return pose_error_body(physics.plant.state.eta, self._eta0)
 
     def get_observation(self, physics):
         obs = super().get_observation(physics)
@@ -215,22 +215,16 @@ class StationKeepingWrench(StationKeeping):
     def __init__(self, random=None, pilot="thesis", current=None, random_current=None, model=None,
                  allocation="even"):
         super().__init__(random=random, pilot=pilot, current=current, random_current=random_current)
-        try:
-            from ..control import ThrusterDriver
-            from ..model import URVM
-        except ImportError as e:
-            raise ImportError(f"station_keeping_wrench needs urvm_mj.control.ThrusterDriver and "
-                              f"urvm_mj.model.URVM ({e})") from e
         self.model = URVM.thesis().estimated() if model is None else model
-        self._make_driver = lambda period: ThrusterDriver(self.model, allocation=allocation,
-                                                          voltage_limit=VOLTAGE_LIMIT, period=period)
+        self.allocation = allocation
         self.driver = None
         self._wrench = np.zeros(6)
         self._bounds = None
 
     def wrench_bounds(self, physics):
         if self._bounds is None:
-            self.driver = self._make_driver(physics.timestep())   # it runs at every physics step
+            self.driver = ThrusterDriver(self.model, allocation=self.allocation, voltage_limit=VOLTAGE_LIMIT,
+                                         period=physics.timestep())   # it runs at every physics step
             p = physics.plant
             tmax = [steady_thrust(t.params, p.hydro.density, VOLTAGE_LIMIT) for t in p.hydro.thrusters]
             self._bounds = wrench_bounds(p.thruster_map(), tmax, self.AXES, allocate=self.driver.allocate)
@@ -284,7 +278,7 @@ class Reach(URVMTask):
         scratch.qpos[:] = physics.data.qpos
         ee0 = p.end_effector()
         for _ in range(100):
-            scratch.qpos[p._q_adr] = self.random.uniform(-np.pi / 2, np.pi / 2, size=p.n_joints)
+            scratch.qpos[p.qpos_adr] = self.random.uniform(-np.pi / 2, np.pi / 2, size=p.n_joints)
             mujoco.mj_kinematics(p.model, scratch)
             target = scratch.site_xpos[p.hydro.end_effector_site_id].copy()
             if np.linalg.norm(target - ee0) >= 0.1:
@@ -334,7 +328,22 @@ def _environment(name, task, plant, integrator, environment_kwargs):
     if not (environment_kwargs and "n_sub_steps" in environment_kwargs):
         kw["control_timestep"] = CONTROL_TIMESTEP
     kw.update(environment_kwargs or {})
+    _check_environment_kwargs(name, kw)
     return control.Environment(URVMPhysics(plant), task, **kw)
+
+
+def _check_environment_kwargs(name, kw):
+    """time_limit > 0 (inf: no limit; NaN would never end an episode), n_sub_steps >= 1,
+    control_timestep > 0: refused here, naming the option, instead of inside dm_control."""
+    limit = kw.get("time_limit")
+    if not (isinstance(limit, (int, float, np.floating, np.integer)) and not isinstance(limit, bool)
+            and limit > 0):     # NaN fails the comparison
+        raise ValueError(f"{name}: time_limit must be a duration > 0 s (float('inf') for no limit), "
+                         f"got {limit!r}")
+    if kw.get("n_sub_steps") is not None:
+        count(kw["n_sub_steps"], f"{name}: n_sub_steps", minimum=1)
+    if kw.get("control_timestep") is not None:
+        scalar(kw["control_timestep"], f"{name}: control_timestep", positive=True)
 
 
 def station_keeping(*, random=None, pilot="thesis", current=None, random_current=None, plant=None,

@@ -3,9 +3,9 @@ torques on a welded vehicle (the ideal path) and on a released one (no thrusters
 import numpy as np
 
 from ..plant import Plant
-from . import pilot as pilots
+from ..records import ExperimentResult
+from ..scenarios import THESIS_TORQUES
 from .run_loop import simulate as run
-from .result import ExperimentResult
 
 
 def _ideal(mjcf, tau, duration, integrator, timestep, record_every, progress):
@@ -13,7 +13,7 @@ def _ideal(mjcf, tau, duration, integrator, timestep, record_every, progress):
     return plant, run(plant, duration, tau=tau, record_every=record_every, progress=progress, label="fixed")
 
 
-def fixed_base(*, mjcf=None, tau=pilots.THESIS, duration=10.0, integrator="rk4", timestep=0.001,
+def fixed_base(*, mjcf=None, tau=THESIS_TORQUES, duration=10.0, integrator="rk4", timestep=0.001,
                record_every=10, progress=True):
     plant, c = _ideal(mjcf, tau, duration, integrator, timestep, record_every, progress)
     j1 = plant.data.xpos[plant.model.jnt_bodyid[plant.hydro.arm_joint_ids[0]]]
@@ -29,7 +29,7 @@ def fixed_base(*, mjcf=None, tau=pilots.THESIS, duration=10.0, integrator="rk4",
     return ExperimentResult("fixed-base", {"fixed": c}, metrics, model=plant.model, ideal_case="fixed")
 
 
-def mobile_base(*, mjcf=None, tau=pilots.THESIS, duration=10.0, integrator="rk4", timestep=0.001,
+def mobile_base(*, mjcf=None, tau=THESIS_TORQUES, duration=10.0, integrator="rk4", timestep=0.001,
                 record_every=10, progress=True):
     _, ideal = _ideal(mjcf, tau, duration, integrator, timestep, record_every, progress)
     plant = Plant(mjcf, thrusters=False, integrator=integrator, timestep=timestep)
@@ -64,7 +64,8 @@ def _ee_path(ax, result, names):
 
 def figures_fixed(result, folder, plt):
     c = result.case("fixed")
-    fig, ax = plt.subplots(figsize=(5, 5)); _ee_path(ax, result, ["fixed"]); ax.set_title("Fig 5.2 end-effector path")
+    fig, ax = plt.subplots(figsize=(5, 5)); _ee_path(ax, result, ["fixed"])
+    ax.set_title("Fig 5.2 end-effector path")
     fig.tight_layout(); fig.savefig(folder / "fig5_2_ee_path.png", dpi=110); plt.close(fig)
     fig, ax = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
     ax[0].plot(c["t"], c["q"]); ax[0].set_ylabel("q (rad)"); ax[0].legend(["q1", "q2", "q3"])
@@ -85,7 +86,8 @@ def figures_mobile(result, folder, plt):
     eta = c["eta"].copy()
     eta[:, 5] = np.unwrap(eta[:, 5])
     ax[0].plot(t, eta[:, [0, 1, 5]]); ax[0].legend(["x (m)", "y (m)", "psi (rad, unwrapped)"])
-    ax[1].plot(t, c["nu"][:, [0, 1, 5]]); ax[1].legend(["u (m/s)", "v (m/s)", "r (rad/s)"]); ax[1].set_xlabel("t (s)")
+    ax[1].plot(t, c["nu"][:, [0, 1, 5]]); ax[1].legend(["u (m/s)", "v (m/s)", "r (rad/s)"])
+    ax[1].set_xlabel("t (s)")
     ax[0].set_title("Fig 5.6 released vehicle")
     fig.tight_layout(); fig.savefig(folder / "fig5_6_vehicle.png", dpi=110); plt.close(fig)
     fig, ax = plt.subplots(2, 1, figsize=(7, 6), sharex=True)

@@ -3,6 +3,12 @@
 Everything is written into a hidden staging folder next to ``DIR/NAME`` and moved into place
 with one rename when the run has finished; an interrupted run leaves at most the staging folder,
 which the next run removes. An existing non-empty ``DIR/NAME`` is refused unless overwrite=True.
+
+A run holds ``DIR/.NAME.lock`` (an OS file lock, released even if the process dies) from the
+moment it enters until its folder is in place, so two runs into the same ``DIR/NAME`` cannot
+share, delete or half-replace each other's staging: the second is refused (``OutputBusy``)
+before it simulates anything. A ``DIR`` that cannot hold the results (a file, no permission) is
+refused then too (``OutputError``).
 """
 import json
 import os
@@ -11,28 +17,123 @@ from pathlib import Path
 
 import numpy as np
 
+try:
+    import fcntl
+except ImportError:  # pragma: no cover - Windows: an exclusive-create lock file instead
+    fcntl = None
 
-class OutputExists(FileExistsError):
+
+class OutputError(OSError):
+    """``--out`` cannot take this run's results; the message says why and what to do."""
+
+
+class OutputExists(OutputError, FileExistsError):
     pass
+
+
+class OutputBusy(OutputError):
+    """Another run is writing the same ``DIR/NAME`` right now."""
+
+
+class _Lock:
+    """An exclusive, non-blocking lock on ``path`` (created if absent, removed on release)."""
+
+    def __init__(self, path, what):
+        self.path = path
+        while True:
+            try:
+                fd = os.open(path, os.O_RDWR | os.O_CREAT | (0 if fcntl else os.O_EXCL), 0o644)
+            except FileExistsError:     # no fcntl: the file itself is the lock
+                fd = None
+            if fd is None or not self._lock(fd):
+                raise OutputBusy(f"another run is writing {what} (process {_holder(path)}, lock {path}); "
+                                 f"wait for it to finish or choose another --out"
+                                 + ("" if fcntl else f" (if no run is going, delete {path})"))
+            try:   # the previous holder may have removed the file between our open and our lock
+                same = os.path.samestat(os.fstat(fd), os.stat(path))
+            except FileNotFoundError:
+                same = False
+            if same:
+                break
+            os.close(fd)
+        os.ftruncate(fd, 0)
+        os.write(fd, f"{os.getpid()}\n".encode())
+        self.fd = fd
+
+    @staticmethod
+    def _lock(fd):
+        if fcntl is None:
+            return True
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            return True
+        except BlockingIOError:
+            os.close(fd)
+            return False
+
+    def release(self):
+        if fcntl is None:
+            os.close(self.fd)
+        try:
+            os.unlink(self.path)       # before unlocking: a waiter then finds the file gone and retries
+        except FileNotFoundError:
+            pass
+        if fcntl is not None:
+            os.close(self.fd)
+
+
+def _holder(path):
+    try:
+        return Path(path).read_text().strip() or "?"
+    except OSError:
+        return "?"
 
 
 class ExperimentOutput:
     def __init__(self, root, name, overwrite=False):
         self.root = Path(root)
         self.final = self.root / name
-        if self.final.exists() and (not self.final.is_dir() or any(self.final.iterdir())) and not overwrite:
+        self.stage = self.root / f".{name}.partial"
+        self.overwrite = overwrite
+        self._refuse_existing()
+
+    def _refuse_existing(self):
+        if self.root.exists() and not self.root.is_dir():
+            raise OutputError(f"--out {self.root} is a file, not a folder; choose a folder for the results")
+        final = self.final
+        if final.exists() and (not final.is_dir() or any(final.iterdir())) and not self.overwrite:
             raise OutputExists(f"{self.final} exists and is not empty; pass --overwrite (overwrite=True) "
                                f"to replace it, or choose another --out")
-        self.stage = self.root / f".{name}.partial"
 
     def __enter__(self):
-        self.root.mkdir(parents=True, exist_ok=True)
-        if self.stage.exists():
-            shutil.rmtree(self.stage)
-        self.stage.mkdir()
+        """Claim ``DIR/NAME``: lock it, re-check it under the lock, start an empty staging folder."""
+        try:
+            self.root.mkdir(parents=True, exist_ok=True)
+            self._lock = _Lock(self.root / f".{self.final.name}.lock", self.final)
+        except OutputError:
+            raise
+        except OSError as e:
+            self._refuse_existing()     # the clearer reason (a file in the way), if it is that
+            where = f" ({e.filename})" if e.filename else ""
+            raise OutputError(f"cannot write results under --out {self.root}: {e.strerror or e}{where}; "
+                              f"choose a writable folder") from e
+        try:
+            self._refuse_existing()     # again: another run may have finished into it meanwhile
+            if self.stage.exists():     # left by an interrupted run: nobody else holds the lock
+                shutil.rmtree(self.stage)
+            self.stage.mkdir()
+        except BaseException:
+            self._lock.release()
+            raise
         return self
 
     def __exit__(self, exc_type, exc, tb):
+        try:
+            return self._finish(exc_type)
+        finally:
+            self._lock.release()
+
+    def _finish(self, exc_type):
         if exc_type is not None:
             shutil.rmtree(self.stage, ignore_errors=True)
             return False
@@ -43,7 +144,11 @@ class ExperimentOutput:
             os.replace(self.stage, self.final)
             shutil.rmtree(old, ignore_errors=True)
         else:
-            os.replace(self.stage, self.final)
+            try:
+                os.replace(self.stage, self.final)
+            except OSError as e:   # something other than a run (which would hold the lock) filled it
+                raise OutputExists(f"{self.final} appeared during the run and is not empty; this run's "
+                                   f"results are in {self.stage}: move them before the next run") from e
         return False
 
     @property

@@ -27,9 +27,11 @@ _ENTRIES = [
           "urvm_mj.experiments.arm_coupling", "fixed_base", "figures_fixed"),
     Entry("mobile-base", "the same torques with the vehicle released, no thrusters (5.3.3, Fig 5.4-5.8)",
           "urvm_mj.experiments.arm_coupling", "mobile_base", "figures_mobile"),
-    Entry("thruster-control", "model-based velocity control of a thruster, 7 N command from rest (6.3, Fig 6.7-6.9)",
+    Entry("thruster-control",
+          "model-based velocity control of a thruster, 7 N command from rest (6.3, Fig 6.7-6.9)",
           "urvm_mj.experiments.thruster_control", "simulate", "figures"),
-    Entry("station-keeping", "sliding-mode station keeping with ABA feedforward: fixed / released / controlled "
+    Entry("station-keeping",
+          "sliding-mode station keeping with ABA feedforward: fixed / released / controlled "
           "(6.4, Fig 6.12-6.24)", "urvm_mj.experiments.station_keeping", "simulate", "figures"),
     Entry("comparative", "ABA vs Newton-Euler sliding-mode controllers under a 1 m/s, 0.2 s current pulse "
           "(6.5, Fig 6.25-6.26)", "urvm_mj.experiments.comparative", "simulate", "figures"),

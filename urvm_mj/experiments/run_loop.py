@@ -1,33 +1,17 @@
 """Stepping a Plant through a scenario and recording what the thesis plots."""
-import numpy as np
 
+from ..records import record, stack
+from .options import profile, steps
 from .progress import Progress, Silent
-from .result import stack
-
-
-def record(plant, extra=None):
-    """One sample of the standard series at the plant's current state, which the caller has just
-    evaluated with this step's inputs (``plant.forward(tau, voltage, wrench)``)."""
-    s = plant.state
-    row = {"t": s.t, "eta": s.eta, "nu": s.nu, "q": s.q, "qd": s.qd, "omega": s.omega, "ua": s.ua,
-           "qpos": plant.data.qpos.copy()}
-    if plant.hydro.end_effector_site_id >= 0:
-        row["ee"] = plant.end_effector()
-    tau, voltage, wrench = plant.inputs
-    row["tau"], row["voltage"] = tau, voltage
-    row["coupling_wrench"] = plant.coupling_wrench(evaluate=False)
-    row["thrust"] = plant.thrust()
-    if extra:
-        row.update(extra)
-    return row
 
 
 def simulate(plant, duration, *, tau=None, voltage=None, wrench=None, record_every=10,
              progress=True, label="run"):
-    """Run ``duration`` seconds; ``tau``, ``voltage``, ``wrench`` are callables of t (or None = zero),
-    held for each step (zero-order hold). Returns the stacked series, sampled every ``record_every``
+    """Run ``duration`` seconds; ``tau``, ``voltage``, ``wrench`` are callables of t, constants or None
+    (zero), held for each step (zero-order hold). Returns the stacked series, sampled every ``record_every``
     steps (the first and last samples included)."""
-    n = int(round(duration / plant.timestep))
+    n = steps(duration, plant.timestep)
+    tau, voltage, wrench = profile(tau), profile(voltage), profile(wrench)
     prog = Progress(label, n) if progress else Silent()
     f = lambda g, t: None if g is None else g(t)  # noqa: E731
     rows = []

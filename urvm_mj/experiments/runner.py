@@ -6,6 +6,21 @@ from pathlib import Path
 from .output import ExperimentOutput
 from .registry import get
 
+RERUN = ("save", "spawn", "serve", "none")
+
+
+class RecordingFailed(RuntimeError):
+    """The Rerun recording could not be written; everything else of the run is in ``folder``
+    (``result`` is the simulated ExperimentResult). The CLI exits with code 3 for it."""
+
+    def __init__(self, folder, result, error):
+        self.folder, self.result, self.error = folder, result, error
+        super().__init__(f"the Rerun recording failed ({type(error).__name__}: {error}); the other results "
+                         f"(.npz, metrics.json, figures) are in {folder}")
+
+    def __reduce__(self):   # picklable, so a process pool can hand it back (see D11)
+        return (type(self), (self.folder, self.result, self.error))
+
 
 def _pyplot():
     try:
@@ -24,12 +39,14 @@ def run_experiment(name, out, *, overwrite=False, rerun="save", realtime=False, 
     gRPC + web viewer), "none" (no recording).
     """
     entry = get(name)
-    output = ExperimentOutput(out, name, overwrite=overwrite)   # refuse early, before simulating
+    if rerun not in RERUN:      # every option is checked before anything is simulated
+        raise ValueError(f"rerun must be one of {', '.join(RERUN)}, got {rerun!r}")
+    output = ExperimentOutput(out, name, overwrite=overwrite)
     simulate, figures = entry.load()
-    if progress:
-        print(f"{name}: {entry.title}", file=sys.stderr, flush=True)
-    result = simulate(progress=progress, **kwargs)
-    with output:
+    with output:   # claims DIR/NAME (unwritable, busy or existing: refused here, before simulating)
+        if progress:
+            print(f"{name}: {entry.title}", file=sys.stderr, flush=True)
+        result = simulate(progress=progress, **kwargs)
         for case, arrays in result.cases.items():
             output.save_case(case, arrays)
         output.save_json("metrics.json", result.metrics)
@@ -37,8 +54,17 @@ def run_experiment(name, out, *, overwrite=False, rerun="save", realtime=False, 
         if plt is not None:
             figures(result, output.path, plt)
         elif progress:
-            print("  (matplotlib not installed: no PNG figures; pip install 'urvm-mj[plot]')", file=sys.stderr)
+            print("  (matplotlib not installed: no PNG figures; pip install 'urvm-mj[plot]')",
+                  file=sys.stderr)
+        failed = None
         if rerun != "none":
             from .. import viz
-            viz.record(result, output.path / "recording.rrd", sink=rerun, realtime=realtime)
+            rrd = output.path / "recording.rrd"
+            try:     # a viewer that cannot be reached is only a warning (viz.sinks); anything else
+                viz.record(result, rrd, sink=rerun, realtime=realtime)   # costs the .rrd, not the run
+            except Exception as e:
+                rrd.unlink(missing_ok=True)
+                failed = e
+    if failed is not None:
+        raise RecordingFailed(Path(output.final), result, failed) from failed
     return Path(output.final), result

@@ -8,16 +8,15 @@ thrusters=False)`` (drag and added mass 60% off, no added-mass Coriolis, no thru
 """
 import numpy as np
 
-from ..control import Measurement, SMCGains, StationKeeper, pose_error_body
+from ..control import Measurement, SMCGains, StationKeeper, dof_index, pose_error_body
 from ..hydro import as_current
 from ..plant import Plant
-from . import pilot as pilots
+from ..records import ExperimentResult, record, stack
+from ..scenarios import THESIS_TORQUES
+from .options import profile, steps
 from .progress import Progress, Silent
-from .result import ExperimentResult, stack
-from .run_loop import record
 
 NAME = "station-keeping"
-DOF_COLUMNS = {"x": 0, "y": 1, "z": 2, "phi": 3, "theta": 4, "psi": 5}
 
 
 def estimated_description(scale=1.6):
@@ -28,12 +27,13 @@ def estimated_description(scale=1.6):
 def run_case(plant, duration, tau, *, keeper=None, current_known=True, record_every=10, progress=True,
              label="run"):
     """Step ``plant`` for ``duration`` s under the pilot's ``tau(t)``; with a ``keeper``, its voltages
-    (it sees ``Measurement.from_plant`` only). Returns the stacked series; control runs add s, phi,
+    (it sees ``Measurement.from_plant`` only). Returns the stacked series; control runs add s, boundary_layer,
     wrench_cmd, wrench_delivered, thrust_cmd, ua_est; every run adds error_body.
 
     Also returns the total variation of the commanded wrench accumulated at every step
     (``tv_step``) and at the recorded samples (``tv_sampled``), for the chattering measure."""
-    n = int(round(duration / plant.timestep))
+    n = steps(duration, plant.timestep)
+    tau = profile(np.zeros(plant.n_joints) if tau is None else tau)
     prog = Progress(label, n) if progress else Silent()
     eta0 = plant.state.eta.copy()
     Lam = plant.thruster_map() if plant.n_thrusters else None
@@ -55,7 +55,8 @@ def run_case(plant, duration, tau, *, keeper=None, current_known=True, record_ev
         if k % record_every == 0 or k == n:
             plant.forward(tau_k, volts)
             if keeper is not None:
-                extra = {"s": L["s"], "phi": L["phi"], "wrench_cmd": L["wrench_cmd"], "thrust_cmd": L["thrust_cmd"],
+                extra = {"s": L["s"], "boundary_layer": L["boundary_layer"], "wrench_cmd": L["wrench_cmd"],
+                         "thrust_cmd": L["thrust_cmd"],
                          "ua_est": L["ua_est"], "wrench_delivered": Lam @ plant.thrust(), "f_hat": L["f_hat"]}
             extra["error_body"] = pose_error_body(plant.state.eta, eta0)
             rows.append(record(plant, extra))
@@ -69,9 +70,9 @@ def run_case(plant, duration, tau, *, keeper=None, current_known=True, record_ev
     return c
 
 
-def _after_reaching(t, s, phi):
-    """(time after which |s| <= phi for good, max |s|/phi after it) for one DOF."""
-    r = np.abs(s) / phi
+def _after_reaching(t, s, boundary_layer):
+    """(time after which |s| <= Phi for good, max |s|/Phi after it) for one DOF."""
+    r = np.abs(s) / boundary_layer
     out = np.nonzero(r > 1.0)[0]
     t_r = float(t[0]) if out.size == 0 else (float(t[out[-1] + 1]) if out[-1] + 1 < len(t) else None)
     tail = r[t >= t_r] if t_r is not None else r[-1:]
@@ -82,19 +83,18 @@ def control_metrics(ctrl, free, ideal, dofs):
     """Headline numbers of a controlled run against the released one and the ideal path."""
     m = {}
     for j, d in enumerate(dofs):
-        col = DOF_COLUMNS[d]
+        col = dof_index(d)
         e_c = float(np.max(np.abs(ctrl["error_body"][:, col])))
         m[f"max_abs_error_{d}_controlled"] = e_c
         if free is not None:
             e_r = float(np.max(np.abs(free["error_body"][:, col])))
             m[f"max_abs_error_{d}_released"] = e_r
             m[f"error_ratio_{d}_released_over_controlled"] = e_r / e_c if e_c > 0 else float("inf")
-        t_r, tail = _after_reaching(ctrl["t"], ctrl["s"][:, j], ctrl["phi"][:, j])
+        t_r, tail = _after_reaching(ctrl["t"], ctrl["s"][:, j], ctrl["boundary_layer"][:, j])
         m[f"reaching_time_{d}_s"] = t_r
         m[f"max_abs_s_over_phi_{d}_after_reaching"] = tail
-        m[f"max_abs_s_over_phi_{d}"] = float(np.max(np.abs(ctrl["s"][:, j]) / ctrl["phi"][:, j]))
-        col_w = DOF_COLUMNS[d]
-        tv1, tv2 = ctrl["tv_step"][col_w], ctrl["tv_sampled"][col_w]
+        m[f"max_abs_s_over_phi_{d}"] = float(np.max(np.abs(ctrl["s"][:, j]) / ctrl["boundary_layer"][:, j]))
+        tv1, tv2 = ctrl["tv_step"][col], ctrl["tv_sampled"][col]
         m[f"wrench_tv_{d}_every_step"] = float(tv1)
         m[f"wrench_tv_ratio_{d}_every_step_over_sampled"] = float(tv1 / tv2) if tv2 > 0 else 1.0
     if ideal is not None:
@@ -108,14 +108,16 @@ def control_metrics(ctrl, free, ideal, dofs):
                                                                          np.sqrt(np.mean(dev_c ** 2)))
     residual = ctrl["coupling_wrench"] + ctrl["wrench_delivered"]
     for d in dofs:
-        col = DOF_COLUMNS[d]
+        col = dof_index(d)
         m[f"max_abs_coupling_{d}"] = float(np.max(np.abs(ctrl["coupling_wrench"][:, col])))
-        m[f"max_abs_coupling_plus_thrust_{d}"] = float(np.max(np.abs(residual[:, col])))   # at t = 0: thrust starts at 0
+        # at t = 0 the thrust starts at 0
+        m[f"max_abs_coupling_plus_thrust_{d}"] = float(np.max(np.abs(residual[:, col])))
         m[f"rms_coupling_plus_thrust_{d}"] = float(np.sqrt(np.mean(residual[:, col] ** 2)))
     return m
 
 
-def simulate(tau=pilots.THESIS, current=None, duration=10.0, *, mjcf=None, gains=None, dofs=("x", "y", "psi"),
+def simulate(tau=THESIS_TORQUES, current=None, duration=10.0, *, mjcf=None, gains=None,
+             dofs=("x", "y", "psi"),
              model="aba", period=0.001, allocation="even", voltage_limit=None, thrust_limit=None,
              current_known=True, estimate_scale=1.6, desc=None, cases=("fixed", "released", "controlled"),
              inertia="gains", integrator="rk4", timestep=0.001, record_every=10,
@@ -136,11 +138,13 @@ def simulate(tau=pilots.THESIS, current=None, duration=10.0, *, mjcf=None, gains
         out["fixed"] = run_case(p, duration, tau, record_every=record_every, progress=progress, label="fixed")
     if "released" in cases:
         p = Plant(mjcf, thrusters=False, **kw)
-        out["released"] = run_case(p, duration, tau, record_every=record_every, progress=progress, label="released")
+        out["released"] = run_case(p, duration, tau, record_every=record_every, progress=progress,
+                                   label="released")
     keeper = None
     if "controlled" in cases:
         plant = Plant(mjcf, **kw)
-        keeper = StationKeeper(desc, gains=gains, dofs=dofs, model=model, period=period, allocation=allocation,
+        keeper = StationKeeper(desc, gains=gains, dofs=dofs, model=model, period=period,
+                               allocation=allocation,
                                voltage_limit=voltage_limit, thrust_limit=thrust_limit, inertia=inertia)
         out["controlled"] = run_case(plant, duration, tau, keeper=keeper, current_known=current_known,
                                      record_every=record_every, progress=progress, label="controlled")
@@ -148,12 +152,14 @@ def simulate(tau=pilots.THESIS, current=None, duration=10.0, *, mjcf=None, gains
     if ideal is not None:
         for c in out.values():
             c["ee_ideal"] = ideal["ee"]
-    metrics = {"duration_s": duration, "controller_period_s": period, "model": model, "allocation": allocation, "inertia": inertia}
+    metrics = {"duration_s": duration, "controller_period_s": period, "model": model,
+               "allocation": allocation, "inertia": inertia}
     if "controlled" in out:
         metrics.update(control_metrics(out["controlled"], out.get("released"), ideal, dofs))
     elif "released" in out:
         for d in dofs:
-            metrics[f"max_abs_error_{d}_released"] = float(np.max(np.abs(out["released"]["error_body"][:, DOF_COLUMNS[d]])))
+            err = out["released"]["error_body"][:, dof_index(d)]
+            metrics[f"max_abs_error_{d}_released"] = float(np.max(np.abs(err)))
     info = {"dofs": list(dofs), "model": model, "gains": repr(gains)}
     free = plant if keeper is not None else Plant(mjcf, timestep=timestep)   # a free vehicle, for replay
     return ExperimentResult(NAME, out, metrics, model=free.model,
@@ -187,25 +193,27 @@ def figures(result, folder, plt):
     for a, n in zip(ax, ("released", "controlled")):
         if n in cases:
             for d in dofs:
-                a.plot(cases[n]["t"], cases[n]["error_body"][:, DOF_COLUMNS[d]], label=f"{d} ({units[d]})")
+                a.plot(cases[n]["t"], cases[n]["error_body"][:, dof_index(d)], label=f"{d} ({units[d]})")
             a.set_title(f"Fig 6.13 vehicle error in the body frame, {n}"); a.legend(fontsize=8)
     ax[1].set_xlabel("t (s)")
     _save(fig, folder, "fig6_13_vehicle_error.png", plt)
     fig, ax = plt.subplots(len(dofs), 1, figsize=(7, 2.4 * len(dofs)), sharex=True)
     for j, (a, d) in enumerate(zip(np.atleast_1d(ax), dofs)):
         a.plot(t, c["s"][:, j], label="s")
-        a.plot(t, c["phi"][:, j], "k--", lw=0.8, label="+-Phi")
-        a.plot(t, -c["phi"][:, j], "k--", lw=0.8)
+        a.plot(t, c["boundary_layer"][:, j], "k--", lw=0.8, label="+-Phi")
+        a.plot(t, -c["boundary_layer"][:, j], "k--", lw=0.8)
         a.set_ylabel(f"s_{d}"); a.legend(fontsize=8)
-    np.atleast_1d(ax)[0].set_title("Fig 6.14 sliding variables and boundary layers"); np.atleast_1d(ax)[-1].set_xlabel("t (s)")
+    np.atleast_1d(ax)[0].set_title("Fig 6.14 sliding variables and boundary layers")
+    np.atleast_1d(ax)[-1].set_xlabel("t (s)")
     _save(fig, folder, "fig6_14_s_phi.png", plt)
     fig, ax = plt.subplots(len(dofs), 1, figsize=(7, 2.4 * len(dofs)), sharex=True)
     for a, d in zip(np.atleast_1d(ax), dofs):
-        col = DOF_COLUMNS[d]
+        col = dof_index(d)
         a.plot(t, c["wrench_cmd"][:, col], label="commanded")
         a.plot(t, c["wrench_delivered"][:, col], "--", label="delivered (thrusters)")
         a.set_ylabel(("X (N)", "Y (N)", "Z (N)", "K (N m)", "M (N m)", "N (N m)")[col]); a.legend(fontsize=8)
-    np.atleast_1d(ax)[0].set_title("Fig 6.15 thruster forces and moment at the vehicle CoM"); np.atleast_1d(ax)[-1].set_xlabel("t (s)")
+    np.atleast_1d(ax)[0].set_title("Fig 6.15 thruster forces and moment at the vehicle CoM")
+    np.atleast_1d(ax)[-1].set_xlabel("t (s)")
     _save(fig, folder, "fig6_15_wrench.png", plt)
     fig, ax = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
     ax[0].plot(t, c["q"]); ax[0].set_ylabel("q (rad)"); ax[0].legend(["q1", "q2", "q3"], fontsize=8)
@@ -218,14 +226,15 @@ def figures(result, folder, plt):
     ax[0].set_title("Fig 6.17 vehicle velocities (controlled)"); ax[1].set_xlabel("t (s)")
     _save(fig, folder, "fig6_17_velocities.png", plt)
     fig, ax = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
-    ax[0].plot(t, c["ua"]); ax[0].plot(t, c["ua_est"], "--", lw=0.8); ax[0].set_ylabel("u_a (m/s), -- observer")
+    ax[0].plot(t, c["ua"]); ax[0].plot(t, c["ua_est"], "--", lw=0.8)
+    ax[0].set_ylabel("u_a (m/s), -- observer")
     ax[1].plot(t, c["omega"]); ax[1].set_ylabel("Omega (rad/s)"); ax[1].set_xlabel("t (s)")
     ax[0].set_title("Fig 6.18 thruster states")
     _save(fig, folder, "fig6_18_thrusters.png", plt)
     for d, figs in (("x", "6_19-6_20"), ("y", "6_21-6_22"), ("psi", "6_23-6_24")):
         if d not in dofs:
             continue
-        col = DOF_COLUMNS[d]
+        col = dof_index(d)
         fig, ax = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
         ax[0].plot(t, c["coupling_wrench"][:, col], label="coupling (arm on vehicle)")
         ax[0].plot(t, -c["wrench_delivered"][:, col], "--", label="- thruster compensation")

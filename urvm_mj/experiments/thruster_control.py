@@ -8,9 +8,9 @@ import numpy as np
 
 from ..control import Measurement, ThrustController
 from ..plant import Plant
+from ..records import ExperimentResult, record, stack
+from .options import steps, thruster_index
 from .progress import Progress, Silent
-from .result import ExperimentResult, stack
-from .run_loop import record
 
 NAME = "thruster-control"
 
@@ -25,7 +25,8 @@ def settling_time(t, y, target, rel=0.01):
 
 
 def simulate(*, mjcf=None, desc=None, thrust=7.0, thruster=0, duration=1.0, voltage_limit=None, k_fb=-1.0,
-             period=None, discrete_gain=True, integrator="rk4", timestep=0.001, record_every=5, progress=True):
+             period=None, discrete_gain=True, integrator="rk4", timestep=0.001, record_every=5,
+             progress=True):
     """Step the thrust demand of thruster ``thruster`` to ``thrust`` N at t = 0 (others 0 N).
 
     period: controller period (default: the plant timestep), zero-order hold in between.
@@ -39,10 +40,10 @@ def simulate(*, mjcf=None, desc=None, thrust=7.0, thruster=0, duration=1.0, volt
         raise ValueError(f"period {period} s must be a whole number of plant steps ({plant.timestep} s)")
     ctl = ThrustController(tuple(t.params for t in desc.thrusters), desc.density, names=desc.thruster_names,
                            k_fb=k_fb, period=period, voltage_limit=voltage_limit, discrete_gain=discrete_gain)
-    k = int(thruster)
+    k = thruster_index(thruster, desc.thruster_names)
     cmd = np.zeros(len(desc.thrusters))
     cmd[k] = thrust
-    n = int(round(duration / plant.timestep))
+    n = steps(duration, plant.timestep)
     prog = Progress(NAME, n) if progress else Silent()
     rows, volts = [], None
     for i in range(n + 1):
@@ -64,7 +65,7 @@ def simulate(*, mjcf=None, desc=None, thrust=7.0, thruster=0, duration=1.0, volt
         "thruster": desc.thruster_names[k],
         "thrust_cmd_N": thrust,
         "controller_period_s": period,
-        "feedback_gain_applied": float(ctl._gain[k]),
+        "feedback_gain_applied": float(ctl.feedback_gain[k]),
         "voltage_limit_V": voltage_limit,
         "settling_time_1pct_s": ts,
         "max_abs_thrust_error_after_settling_N": float(np.max(np.abs(T[after] - thrust))),
@@ -91,10 +92,12 @@ def figures(result, folder, plt):
     fig, ax = plt.subplots(figsize=(7, 4))
     ax.plot(t, c["omega"][:, k], label="Omega")
     ax.plot(t, c["omega_d"][:, k], "--", label="Omega_d")
-    ax.set_xlabel("t (s)"); ax.set_ylabel("rad/s"); ax.legend(); ax.set_title("Fig 6.8 controlled propeller rate")
+    ax.set_xlabel("t (s)"); ax.set_ylabel("rad/s"); ax.legend()
+    ax.set_title("Fig 6.8 controlled propeller rate")
     fig.tight_layout(); fig.savefig(folder / "fig6_8_omega.png", dpi=110); plt.close(fig)
     fig, ax = plt.subplots(figsize=(7, 4))
     ax.plot(t, c["ua"][:, k], label="u_a (plant)")
     ax.plot(t, c["ua_est"][:, k], "--", label="u_a^e (observer)")
-    ax.set_xlabel("t (s)"); ax.set_ylabel("m/s"); ax.legend(); ax.set_title("Fig 6.9 axial inflow and its estimate")
+    ax.set_xlabel("t (s)"); ax.set_ylabel("m/s"); ax.legend()
+    ax.set_title("Fig 6.9 axial inflow and its estimate")
     fig.tight_layout(); fig.savefig(folder / "fig6_9_ua.png", dpi=110); plt.close(fig)

@@ -3,15 +3,15 @@ and steady thrust against advance speed (thrust falls as the propeller advances)
 import numpy as np
 
 from ..plant import Plant
+from ..records import ExperimentResult
+from .options import steps, thruster_index
 from .progress import Progress, Silent
-from .result import ExperimentResult
 
 NAME = "thruster-step"
-TITLE = "Healey thruster: 10 V step from rest and thrust vs advance speed (Fig 4.5-4.8)"
 
 
-def _one_thruster_run(plant, k, volts, duration, progress_label=None):
-    n = int(round(duration / plant.timestep))
+def _one_thruster_run(plant, k, volts, duration, progress_label=None, name="duration"):
+    n = steps(duration, plant.timestep, name)
     v = np.zeros(plant.n_thrusters)
     v[k] = volts
     rows = {"t": [], "omega": [], "ua": [], "thrust": [], "voltage": []}
@@ -30,7 +30,10 @@ def _one_thruster_run(plant, k, volts, duration, progress_label=None):
     return {key: np.array(val) for key, val in rows.items()}
 
 
-def simulate(*, mjcf=None, volts=10.0, duration=1.0, thruster=0, advance_speeds=np.linspace(0.0, 2.0, 11),
+ADVANCE_SPEEDS = tuple(np.linspace(0.0, 2.0, 11))   # m/s, Fig 4.8
+
+
+def simulate(*, mjcf=None, volts=10.0, duration=1.0, thruster=0, advance_speeds=ADVANCE_SPEEDS,
              settle=2.0, integrator="rk4", timestep=0.001, progress=True):
     """Step response of thruster ``thruster`` and its steady thrust at each advance speed.
 
@@ -38,7 +41,7 @@ def simulate(*, mjcf=None, volts=10.0, duration=1.0, thruster=0, advance_speeds=
     relative to still water is the same as a current of -U along the thruster axis.
     """
     plant = Plant(mjcf, fixed_base=True, integrator=integrator, timestep=timestep)
-    k = int(thruster)
+    k = thruster_index(thruster, plant.thruster_names)
     step = _one_thruster_run(plant, k, volts, duration, f"{NAME} step" if progress else None)
     Lam = plant.thruster_map()
     axis_world = Lam[:3, k]   # the welded vehicle's body frame is the world frame
@@ -46,7 +49,7 @@ def simulate(*, mjcf=None, volts=10.0, duration=1.0, thruster=0, advance_speeds=
     for U in sweep["advance_speed"]:
         plant.reset()
         plant.set_current(-U * axis_world)
-        run = _one_thruster_run(plant, k, volts, settle)
+        run = _one_thruster_run(plant, k, volts, settle, name="settle")
         for key in ("thrust", "omega", "ua"):
             sweep[key].append(run[key][-1])
     sweep = {key: np.asarray(val) for key, val in sweep.items()}
@@ -70,7 +73,8 @@ def simulate(*, mjcf=None, volts=10.0, duration=1.0, thruster=0, advance_speeds=
 def figures(result, folder, plt):
     s = result.case("step")
     fig, ax = plt.subplots(3, 1, figsize=(7, 8), sharex=True)
-    ax[0].plot(s["t"], s["omega"]); ax[0].set_ylabel("Omega (rad/s)"); ax[0].set_title("Fig 4.5 propeller rate")
+    ax[0].plot(s["t"], s["omega"]); ax[0].set_ylabel("Omega (rad/s)")
+    ax[0].set_title("Fig 4.5 propeller rate")
     ax[1].plot(s["t"], s["thrust"]); ax[1].set_ylabel("thrust (N)"); ax[1].set_title("Fig 4.6 thrust")
     ax[2].plot(s["t"], s["ua"]); ax[2].set_ylabel("u_a (m/s)"); ax[2].set_title("Fig 4.7 axial inflow")
     ax[2].set_xlabel("t (s)")
@@ -79,5 +83,6 @@ def figures(result, folder, plt):
     fig, ax = plt.subplots(figsize=(6, 4))
     ax.plot(a["advance_speed"], a["thrust"], "o-", label="thrust (N)")
     ax.plot(a["advance_speed"], a["ua"], "s--", label="u_a (m/s)")
-    ax.set_xlabel("advance speed relative to water (m/s)"); ax.legend(); ax.set_title("Fig 4.8 thrust vs advance")
+    ax.set_xlabel("advance speed relative to water (m/s)"); ax.legend()
+    ax.set_title("Fig 4.8 thrust vs advance")
     fig.tight_layout(); fig.savefig(folder / "fig4_8_advance.png", dpi=110); plt.close(fig)

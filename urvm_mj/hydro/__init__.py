@@ -7,8 +7,8 @@ re-implements a force law.
 """
 from .added_mass import added_mass_matrix, coriolis_wrench, relative_acceleration_bias
 from .buoyancy import buoyancy_wrench
-from .drag import box_drag, cylinder_drag, CYLINDER_GAUSS_POINTS
-from .current import Current, Constant, Pulse, Step, as_current
+from .current import Constant, Current, Pulse, Step, as_current
+from .drag import CYLINDER_GAUSS_POINTS, box_drag, cylinder_drag
 
 __all__ = [
     "added_mass_matrix", "coriolis_wrench", "relative_acceleration_bias",

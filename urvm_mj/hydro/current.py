@@ -5,9 +5,12 @@ the shapes here cover the thesis' scenarios. The fluid is uniform in space and
 irrotational (thesis 4.2.1).
 """
 import abc
+import math
 from dataclasses import dataclass
 
 import numpy as np
+
+from ..checks import scalar, vector
 
 
 class Current(abc.ABC):
@@ -19,10 +22,9 @@ class Current(abc.ABC):
 
 
 def _vec3(v, name):
-    a = np.asarray(v, dtype=float).reshape(-1)
-    if a.shape != (3,) or not np.all(np.isfinite(a)):
-        raise ValueError(f"{name} must be a finite world-frame 3-vector [x, y, z] in m/s, got {v!r}")
-    return a
+    """A finite world-frame 3-vector; anything else (strings, dicts, NaN, wrong length) refused
+    naming ``name``."""
+    return vector(v, 3, f"{name} (a finite world-frame 3-vector [x, y, z])", default_zero=False)
 
 
 @dataclass(frozen=True)
@@ -64,8 +66,8 @@ class Step(Current):
 
     def __post_init__(self):
         object.__setattr__(self, "velocity", tuple(_vec3(self.velocity, "current velocity")))
-        if not (np.isfinite(self.start) and np.isfinite(self.ramp) and self.ramp >= 0):
-            raise ValueError(f"Step: start must be finite and ramp >= 0 s, got start={self.start}, ramp={self.ramp}")
+        object.__setattr__(self, "start", scalar(self.start, "Step: start (s)"))
+        object.__setattr__(self, "ramp", scalar(self.ramp, "Step: ramp (s)", nonneg=True))
 
     def __call__(self, t):
         s, ds = _step_profile(t, self.start, self.ramp)
@@ -86,7 +88,10 @@ class Pulse(Current):
 
     def __post_init__(self):
         object.__setattr__(self, "velocity", tuple(_vec3(self.velocity, "current velocity")))
-        if not (self.duration > 0 and self.ramp >= 0 and 2 * self.ramp <= self.duration):
+        object.__setattr__(self, "start", scalar(self.start, "Pulse: start (s)"))
+        object.__setattr__(self, "duration", scalar(self.duration, "Pulse: duration (s)", positive=True))
+        object.__setattr__(self, "ramp", scalar(self.ramp, "Pulse: ramp (s)", nonneg=True))
+        if not (2 * self.ramp <= self.duration and math.isfinite(self.start + self.duration)):
             raise ValueError(f"Pulse: need duration > 0 and 0 <= ramp <= duration/2, "
                              f"got duration={self.duration}, ramp={self.ramp}")
 
@@ -97,19 +102,36 @@ class Pulse(Current):
         return (s1 - s2) * v, (d1 - d2) * v
 
 
+BUILT_IN = (Constant, Step, Pulse)
+
+
 class _Checked(Current):
-    """Wraps a user callable and checks what it returns, naming the time."""
+    """Wraps a user callable (a function or a Current subclass of one's own) and checks what it
+    returns, naming the callable and the time; an exception it raises gets a note naming both."""
 
     def __init__(self, fn):
         self.fn = fn
 
+    def __repr__(self):
+        return f"current({self.fn!r})"
+
     def __call__(self, t):
-        out = self.fn(t)
+        try:
+            out = self.fn(t)
+        except Exception as e:
+            e.add_note(f"raised by the current {self.fn!r} at t = {t!r} s")
+            raise
         try:
             v, a = out
         except (TypeError, ValueError):
-            raise ValueError(f"current function must return (v_f, a_f), got {out!r} at t={t}") from None
-        return _vec3(v, f"current v_f at t={t}"), _vec3(a, f"current a_f at t={t}")
+            raise ValueError(f"current {self.fn!r} must return (v_f, a_f), got {out!r} at t={t}") from None
+        return _vec3(v, f"current {self.fn!r}: v_f at t={t}"), _vec3(a, f"current {self.fn!r}: a_f at t={t}")
+
+
+def checked(current):
+    """``current`` as a callable whose output is validated: the built-in shapes (trusted) as they
+    are, anything else (a user function or Current subclass) wrapped in the checks."""
+    return current if type(current) in BUILT_IN or type(current) is _Checked else _Checked(current)
 
 
 def as_current(spec):

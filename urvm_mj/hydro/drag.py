@@ -13,7 +13,8 @@ Link (cylinder, eq 4.11)
     the integrand |v_n| v_n is smooth except where |v_n| is smallest, at l* = -alpha.beta/|beta|^2,
     so the interval is split there and each piece gets CYLINDER_GAUSS_POINTS-point
     Gauss-Legendre quadrature. Exact when alpha and beta are parallel (pure rotation about a
-    point on the axis, or pure translation); otherwise the worst relative error measured over random states is 7e-12 (1.8e-7 with 8 points)
+    point on the axis, or pure translation); otherwise the worst relative error measured over
+    random states is 7e-12 (1.8e-7 with 8 points)
     (measured against adaptive quadrature in tests/hydro/test_drag.py).
 """
 import numpy as np

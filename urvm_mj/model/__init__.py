@@ -1,16 +1,35 @@
-"""The controller's own model of a URVM (thesis ch. 3-5), independent of MuJoCo.
+"""The controller's own model of a URVM (thesis ch. 3-5), in the shape of Pinocchio/spatial_v2.
 
-``URVM`` describes the system (vehicle, modified-DH arm, hydrodynamics, thrusters);
-``ArticulatedBodyModel`` runs the hydrodynamic articulated-body algorithm (eq 5.1-5.33);
-``rnea`` the recursive Newton-Euler inverse dynamics with the same hydrodynamics;
-``mass_matrix``/``dense_forward_dynamics`` the dense (CRBA + solve) alternative.
+- ``URVM`` (``description.py``): the typed, immutable description - vehicle, a kinematic tree of
+  links with general joint frames, hydrodynamics, thrusters. ``URVM.from_mjcf`` (``mjcf_read.py``,
+  the only module here that imports MuJoCo) reads an annotated MJCF; ``to_mjcf`` writes one;
+  ``URVM.thesis()`` is the shipped ``mjcf/urvm.xml``.
+- ``Model(desc, fixed_base=False)`` (constant) and ``Data(model)`` (workspace), ``model.py``.
+- Free functions: ``aba(model, data, state, ...)`` the hydrodynamic articulated-body algorithm
+  (eq 5.1-5.33; the thesis <-> Featherstone name table is in ``aba.py``), ``rnea`` the recursive
+  Newton-Euler inverse dynamics, ``crba`` the mass matrix and ``dense_forward_dynamics`` the
+  dense solve, ``kinematics``, ``frames``, ``end_effector``.
+- ``ArticulatedBodyModel(desc)``: a Model with its own Data, ``forward_dynamics = aba``.
 """
-from .description import (URVM, BoxDrag, CylinderDrag, Hydro, Link, Thruster, Vehicle, dh_links,
-                          inertia_matrix, JOINT_TYPES)
-from .aba import ArticulatedBodyModel, ForwardDynamics, hydrodynamic_bias
+from .aba import ArticulatedBodyModel, ForwardDynamics, aba
+from .crba import crba, dense_forward_dynamics
+from .description import (
+    JOINT_TYPES,
+    URVM,
+    BoxDrag,
+    CylinderDrag,
+    Hydro,
+    Link,
+    Thruster,
+    Vehicle,
+    dh_links,
+    inertia_matrix,
+)
+from .kinematics import end_effector, frames, hydrodynamic_bias, kinematics
+from .model import Data, Model
 from .rnea import InverseDynamics, rnea
-from .crba import dense_forward_dynamics, mass_matrix
 
 __all__ = ["URVM", "Vehicle", "Link", "Thruster", "Hydro", "BoxDrag", "CylinderDrag", "dh_links",
-           "inertia_matrix", "JOINT_TYPES", "ArticulatedBodyModel", "ForwardDynamics", "hydrodynamic_bias",
-           "rnea", "InverseDynamics", "mass_matrix", "dense_forward_dynamics"]
+           "inertia_matrix", "JOINT_TYPES", "Model", "Data", "aba", "ForwardDynamics", "rnea",
+           "InverseDynamics", "crba", "dense_forward_dynamics", "kinematics", "frames", "end_effector",
+           "hydrodynamic_bias", "ArticulatedBodyModel"]

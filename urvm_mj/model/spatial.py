@@ -38,14 +38,18 @@ def crm(v):
 
 
 def cross_motion(v, m):
-    """v x m for spatial motion vectors (Fossen order): the velocity-product acceleration."""
-    w = v[3:]
-    return np.concatenate((cross(w, m[:3]) + cross(v[:3], m[3:]), cross(w, m[3:])))
+    """v x m for spatial motion vectors (Fossen order): the velocity-product acceleration.
+    Plain float arithmetic: this runs once per body per ABA call."""
+    a, b, c, w0, w1, w2 = v.tolist()
+    x, y, z, p, q, r = m.tolist()
+    return np.array((w1 * z - w2 * y + b * r - c * q, w2 * x - w0 * z + c * p - a * r,
+                     w0 * y - w1 * x + a * q - b * p,
+                     w1 * r - w2 * q, w2 * p - w0 * r, w0 * q - w1 * p))
 
 
 def rigid_bias(I, v):
     """-v x* (I v): the velocity-product (Coriolis/centripetal) term of a rigid body's bias force,
-    thesis beta_i of eq 5.4/5.9 with the sign of READING-NOTES #2, at the frame origin. Plain
+    thesis beta_i of eq 5.4/5.9 with the sign of assumption A2, at the frame origin. Plain
     float arithmetic: this runs once per body per ABA call."""
     p = (I @ v).tolist()
     a, b, c, w0, w1, w2 = v.tolist()

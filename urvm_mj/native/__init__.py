@@ -1,6 +1,6 @@
 """The ``urvm.hydro`` MuJoCo engine plugin: the hydrodynamic layer and Healey thrusters in C.
 
-``src/urvm_hydro.c`` is the C twin of ``urvm_mj/plant/layer.py`` (the readable reference and the
+``src/urvm_hydro.c`` is the C twin of ``urvm_mj/plant/forces.py`` (the readable reference and the
 oracle of the tests). It is built by ``pip install`` against the ``mujoco`` wheel it runs with and
 configured from the same ``urvm:`` annotations of the compiled model: there is no second source of
 parameters. Any MuJoCo program can use it:
@@ -17,6 +17,10 @@ parameters. Any MuJoCo program can use it:
 Per-mjData inputs (current and external wrench) live in ``d.plugin_state`` (see ``state_slice``),
 so ``mj_copyData``, ``mj_getState(..., mjSTATE_PLUGIN)`` and ``mujoco.rollout`` carry them.
 ``mj_resetData`` keeps them (they describe the environment, not the vehicle's state).
+
+The library also carries the process-wide dispatcher of MuJoCo's passive/actuator callbacks that
+lets Python-backend models share the process with native ones in any threads
+(``urvm_mj.native.dispatcher``), and its parser's field tables (``urvm_mj.native.tables``).
 """
 import ctypes
 import glob
@@ -39,9 +43,25 @@ class NativeUnavailable(RuntimeError):
     """The native plugin is not built, or was built against another MuJoCo."""
 
 
+LIBRARY_ENV = "URVM_MJ_NATIVE_LIBRARY"
+
+
 def library_path():
-    """Path of the built plugin library, or None when it was not built."""
-    hits = sorted(glob.glob(os.path.join(_DIR, "_urvm_hydro*.so")) + glob.glob(os.path.join(_DIR, "_urvm_hydro*.dylib"))
+    """Path of the plugin library to load, or None when it was not built.
+
+    The environment variable ``URVM_MJ_NATIVE_LIBRARY``, when set and non-empty, names a separately
+    built plugin library to use instead of the one installed beside this module (e.g. the
+    AddressSanitizer build of ``.ci/sanitize``); it must exist (NativeUnavailable otherwise). It is
+    read when the library is first loaded, so set it before the first native Plant of the process.
+    """
+    override = os.environ.get(LIBRARY_ENV, "")
+    if override:
+        if not os.path.isfile(override):
+            raise NativeUnavailable(f"{LIBRARY_ENV}={override!r} is not a file (it must name a built "
+                                    f"urvm.hydro plugin library)")
+        return os.path.abspath(override)
+    hits = sorted(glob.glob(os.path.join(_DIR, "_urvm_hydro*.so"))
+                  + glob.glob(os.path.join(_DIR, "_urvm_hydro*.dylib"))
                   + glob.glob(os.path.join(_DIR, "_urvm_hydro*.pyd")))
     return hits[0] if hits else None
 
@@ -74,9 +94,13 @@ def _open():
     lib.urvm_instance.restype = ctypes.c_int
     lib.urvm_instance.argtypes = (ctypes.c_void_p,)
     lib.urvm_step_n.restype = ctypes.c_int
-    lib.urvm_step_n.argtypes = (ctypes.c_void_p, ctypes.c_void_p, ctypes.c_int)
+    lib.urvm_step_n.argtypes = (ctypes.c_void_p, ctypes.c_void_p, ctypes.c_int, ctypes.POINTER(ctypes.c_int))
     lib.urvm_set_current_fn.restype = ctypes.c_int
     lib.urvm_set_current_fn.argtypes = (ctypes.c_void_p, ctypes.c_int, ctypes.c_void_p)
+    lib.urvm_current_error.restype = ctypes.c_int
+    lib.urvm_current_error.argtypes = (ctypes.c_void_p, ctypes.c_int, ctypes.c_int)
+    lib.urvm_state_bound.restype = ctypes.c_double
+    lib.urvm_state_bound.argtypes = ()
     return lib
 
 
@@ -176,16 +200,18 @@ def encode_current(current):
     c = as_current(current)
     ramps = []
     v0 = np.zeros(3)
-    if isinstance(c, Constant):
+    # exact types: a subclass may override __call__, and then its fields do not describe it (D14)
+    if type(c) is Constant:
         v0 = np.array(c.velocity)
-    elif isinstance(c, Pulse):
+    elif type(c) is Pulse:
         v = np.array(c.velocity)
         ramps = [(v, c.start, c.ramp), (-v, c.start + c.duration - c.ramp, c.ramp)]
-    elif isinstance(c, Step):
+    elif type(c) is Step:
         ramps = [(np.array(c.velocity), c.start, c.ramp)]
     else:
-        raise ValueError(f"the native backend evaluates currents in C and knows Constant, Step and Pulse "
-                         f"(urvm_mj.hydro); got {c!r}. Express it with those, or use Plant(backend='python')")
+        raise ValueError(f"the plugin evaluates in C only the built-in currents Constant, Step and Pulse "
+                         f"(urvm_mj.hydro, exact types); got {c!r}. Express it with those, or give it as a "
+                         f"function (called back from C, not mujoco.rollout-safe)")
     if len(ramps) > max_ramps():
         raise ValueError(f"current needs {len(ramps)} ramps, the plugin holds {max_ramps()}")
     out = np.zeros(nstate() - 6)
@@ -196,43 +222,105 @@ def encode_current(current):
     return out
 
 
-CURRENT_FN = ctypes.CFUNCTYPE(None, ctypes.c_double, ctypes.POINTER(ctypes.c_double))
+CURRENT_FN = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_double, ctypes.POINTER(ctypes.c_double))
 
 
 def encodable(current):
-    """Whether the plugin evaluates this current itself (Constant, Step, Pulse or a vector)."""
-    from ..hydro.current import Constant, Pulse, Step, as_current
-    return isinstance(as_current(current), (Constant, Step, Pulse))
+    """Whether the plugin evaluates this current itself (exact Constant, Step, Pulse, or a vector)."""
+    from ..hydro.current import BUILT_IN, as_current
+    return type(as_current(current)) in BUILT_IN
+
+
+class CurrentCallback:
+    """A Python current called back from C for one mjData. An exception cannot cross C: the
+    trampoline keeps the first one (``error``) and tells the plugin to stop asking (it returns 1;
+    urvm_step_n then abandons the step and restores the state before it); ``take_error`` hands it
+    back to the Python caller, which raises it."""
+
+    def __init__(self, current):
+        from ..hydro.current import checked
+        self.current = current
+        self.error = None
+        call = checked(current)
+
+        def trampoline(t, out):
+            try:
+                v, a = call(t)
+                for i in range(3):
+                    out[i], out[3 + i] = v[i], a[i]
+                return 0
+            except BaseException as e:   # incl. KeyboardInterrupt: re-raised by the caller
+                if self.error is None:
+                    self.error = e
+                return 1
+
+        self.fn = CURRENT_FN(trampoline)
+
+
+# d._address -> the CurrentCallback the plugin of that data calls: the module, not the caller, keeps
+# it alive exactly as long as the data (D4), so dropping set_current's return value is safe.
+_CALLBACKS = {}
+_FINALIZERS = {}   # d._address -> the one finalizer that forgets its callback when the data is freed
+
+
+def _keep_callback(d, cb):
+    import weakref
+    a = d._address
+    _CALLBACKS[a] = cb
+    fin = _FINALIZERS.get(a)
+    if fin is None or not fin.alive:
+        _FINALIZERS[a] = weakref.finalize(d, _forget_callbacks, a)
+
+
+def _forget_callbacks(address):
+    _CALLBACKS.pop(address, None)
+    _FINALIZERS.pop(address, None)
 
 
 def set_current(m, d, current):
     """Set d's current. Constant, Step and Pulse (and vectors) are written into the plugin state
-    (evaluated in C, carried by mj_copyData and rollout). Any other ``fn(t) -> (v_f, a_f)`` is called
-    back from C for this data only (not thread-safe, not copied; slower): returns the ctypes
-    callback, which the caller must keep alive while the data uses it."""
+    (evaluated in C, carried by mj_copyData and rollout). Any other ``fn(t) -> (v_f, a_f)`` (or a
+    Current subclass of one's own) is called back from C for this data only (not copied; slower),
+    kept alive with the data; returns its CurrentCallback (None for a built-in current). An
+    exception it raises stops ``step_n`` and is raised from it; after a plain ``mj_step`` /
+    ``mj_forward`` call ``raise_current_error(m, d)``."""
     from ..hydro.current import as_current
     s = state_slice(m)
     lib = load()
-    if encodable(current):
-        d.plugin_state[s.start + 6:s.stop] = encode_current(current)
-        lib.urvm_set_current_fn(ctypes.c_void_p(d._address), instance(m), None)
-        return None
+    inst = instance(m)
     c = as_current(current)
-
-    def trampoline(t, out):
-        try:
-            v, a = c(t)
-            for i in range(3):
-                out[i], out[3 + i] = float(v[i]), float(a[i])
-        except Exception:   # an exception cannot cross C: make the step non-finite instead
-            for i in range(6):
-                out[i] = float("nan")
-            raise
-
-    fn = CURRENT_FN(trampoline)
+    if encodable(c):
+        d.plugin_state[s.start + 6:s.stop] = encode_current(c)
+        lib.urvm_set_current_fn(ctypes.c_void_p(d._address), inst, None)
+        _CALLBACKS.pop(d._address, None)
+        return None
+    cb = CurrentCallback(c)
     d.plugin_state[s.start + 6:s.stop] = 0.0
-    lib.urvm_set_current_fn(ctypes.c_void_p(d._address), instance(m), ctypes.cast(fn, ctypes.c_void_p))
-    return fn
+    _keep_callback(d, cb)
+    lib.urvm_set_current_fn(ctypes.c_void_p(d._address), inst, ctypes.cast(cb.fn, ctypes.c_void_p))
+    return cb
+
+
+def take_current_error(m, d):
+    """The exception the current function of d raised since the last call (None if none); clears it."""
+    cb = _CALLBACKS.get(d._address)
+    if cb is None:
+        return None
+    load().urvm_current_error(ctypes.c_void_p(d._address), instance(m), 1)
+    e, cb.error = cb.error, None
+    return e
+
+
+def raise_current_error(m, d):
+    """Raise (and clear) the exception d's current function raised in the last MuJoCo call, if any."""
+    e = take_current_error(m, d)
+    if e is not None:
+        raise e
+
+
+def state_bound():
+    """The magnitude beyond which a qpos / qvel / act entry counts as diverged (urvm_step_n)."""
+    return float(load().urvm_state_bound())
 
 
 def set_wrench(m, d, wrench):
@@ -249,11 +337,31 @@ def get_wrench(m, d):
     return d.plugin_state[s.start:s.start + 6].copy()
 
 
+_CHUNK = 1 << 30   # steps per C call: n is a C int there
+
+
 def step_n(m, d, n):
     """``n`` mj_step calls in C (no Python per step). Stops at the first step whose accelerations
-    or state are not finite, restores the last finite time/qpos/qvel/act, and returns the number of
-    good steps (``n`` when all were). Only for models whose callbacks are all native."""
-    k = load().urvm_step_n(ctypes.c_void_p(m._address), ctypes.c_void_p(d._address), int(n))
-    if k < 0:
-        raise MemoryError("urvm_step_n: out of memory")
-    return k
+    or state are not finite (or beyond ``state_bound()``), restores the state before it, and returns
+    the number of good steps (``n`` when all were). If d's current function raised during a step,
+    that step is undone the same way and the exception is raised here. Only for models whose
+    callbacks are all native."""
+    from ..checks import count
+    n = count(n, "step_n: n (number of steps)", minimum=1)
+    lib = load()
+    why = ctypes.c_int(0)
+    done = 0
+    while done < n:
+        chunk = min(n - done, _CHUNK)
+        k = lib.urvm_step_n(ctypes.c_void_p(m._address), ctypes.c_void_p(d._address), chunk,
+                            ctypes.byref(why))
+        if k < 0:
+            raise MemoryError("urvm_step_n: out of memory")
+        done += k
+        if why.value == 2:
+            e = take_current_error(m, d)
+            raise e if e is not None else RuntimeError(f"urvm_step_n: the current function failed at "
+                                                       f"t = {d.time} s (no exception recorded)")
+        if k < chunk:
+            break
+    return done

@@ -19,13 +19,13 @@ def main(argv=None):
                     help="constant world-frame current, m/s")
     args = ap.parse_args(argv)
     load()
-    from .. import mjcf
-    path = args.mjcf or str(mjcf.path("urvm-native.xml"))
+    from ..resources import mjcf_path
+    path = args.mjcf or str(mjcf_path("urvm-native.xml"))
     m = mujoco.MjModel.from_xml_path(path)
     d = mujoco.MjData(m)
     set_current(m, d, args.current)
-    import mujoco.viewer
-    mujoco.viewer.launch(m, d)
+    from mujoco import viewer  # a name of its own: `import mujoco.viewer` here would shadow mujoco
+    viewer.launch(m, d)
 
 
 if __name__ == "__main__":

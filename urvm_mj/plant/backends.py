@@ -4,8 +4,13 @@
 ``resolve(None)`` picks the environment variable ``URVM_MJ_BACKEND`` when set (to run a whole test
 suite on one backend), else native when the plugin is built and matches the installed MuJoCo,
 python otherwise; ``resolve("native")`` raises with the reason when it is not available.
+
+Dependencies are one-way: the plant imports ``urvm_mj.native``; the native package never imports
+the plant.
 """
 import os
+
+from .. import native
 
 BACKENDS = ("native", "python")
 ENV = "URVM_MJ_BACKEND"
@@ -13,7 +18,6 @@ ENV = "URVM_MJ_BACKEND"
 
 def native_available():
     """(bool, reason) - whether the native plugin loads in this process."""
-    from .. import native
     return native.available()
 
 
@@ -30,7 +34,8 @@ def resolve(backend=None):
     if backend is None:
         backend = default_backend()
     if backend not in BACKENDS:
-        raise ValueError(f"backend must be one of {list(BACKENDS)} (or None for the default), got {backend!r}")
+        raise ValueError(f"backend must be one of {list(BACKENDS)} (or None for the default), "
+                         f"got {backend!r}")
     if backend == "native":
         ok, why = native_available()
         if not ok:
@@ -40,7 +45,6 @@ def resolve(backend=None):
 
 def prepare_spec(backend, spec, **flags):
     """Before compiling: declare the plugin (native) or remove one the MJCF declares (python)."""
-    from .. import native
     if backend == "native":
         native.attach(spec, **flags)
     elif any(p.plugin_name == native.PLUGIN_NAME for p in spec.plugins):
@@ -50,7 +54,7 @@ def prepare_spec(backend, spec, **flags):
 def make_layer(backend, m, d, hydro, **flags):
     """The layer object the Plant talks to (same interface for both backends)."""
     if backend == "native":
-        from ..native.layer import NativeLayer
+        from .native_layer import NativeLayer
         return NativeLayer(m, d, hydro, **flags)
     from .layer import HydroLayer
-    return HydroLayer(m, hydro, **flags)
+    return HydroLayer(m, hydro, d, **flags)

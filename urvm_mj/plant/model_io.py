@@ -5,21 +5,39 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from .. import mjcf as _mjcf
+from ..resources import mjcf_path
 
 
 def default_mjcf() -> Path:
-    """The shipped thesis URVM, ``mjcf/urvm.xml``."""
-    return _mjcf.path("urvm.xml")
+    """The shipped thesis URVM, ``mjcf/urvm.xml`` (a real path, wherever the package is installed)."""
+    return mjcf_path("urvm.xml")
+
+
+def _load_plugins():
+    """Register the urvm.hydro plugin (when built) before anything is parsed: an MJCF that declares
+    it cannot be parsed otherwise, whichever backend follows (D22)."""
+    from .. import native
+    native.available()
 
 
 def load_spec(mjcf=None) -> tuple:
-    """(MjSpec, source description) from None (the thesis model), a path, an XML string or an MjSpec."""
+    """(MjSpec, source description) from None (the thesis model), a path, an XML string (``str``,
+    or ``bytes`` in UTF-8, a byte-order mark allowed) or an MjSpec."""
     if mjcf is None:
         mjcf = default_mjcf()
     if isinstance(mjcf, mujoco.MjSpec):
         return mjcf.copy(), "MjSpec"
-    if isinstance(mjcf, (str, os.PathLike)) and not str(mjcf).lstrip().startswith("<"):
+    if isinstance(mjcf, (bytes, bytearray)):
+        try:
+            mjcf = bytes(mjcf).decode("utf-8-sig")
+        except UnicodeDecodeError as e:
+            raise ValueError(f"MJCF given as bytes must be UTF-8 XML: {e}") from None
+    if not isinstance(mjcf, (str, os.PathLike)):
+        raise ValueError(f"mjcf must be a path, an XML string or a mujoco.MjSpec, got {type(mjcf).__name__}")
+    if isinstance(mjcf, str):
+        mjcf = mjcf.lstrip("\ufeff")
+    _load_plugins()
+    if isinstance(mjcf, os.PathLike) or not mjcf.lstrip().startswith("<"):
         p = Path(mjcf)
         if not p.is_file():
             raise FileNotFoundError(f"MJCF file not found: {p}")
@@ -28,7 +46,7 @@ def load_spec(mjcf=None) -> tuple:
         except Exception as e:  # mujoco raises ValueError with the parser's message
             raise ValueError(f"{p}: {e}") from None
     try:
-        return mujoco.MjSpec.from_string(str(mjcf)), "MJCF string"
+        return mujoco.MjSpec.from_string(mjcf), "MJCF string"
     except Exception as e:
         raise ValueError(f"MJCF string: {e}") from None
 
@@ -43,8 +61,11 @@ def weld_vehicle(spec: mujoco.MjSpec, source: str) -> None:
 
 
 def compile_spec(spec: mujoco.MjSpec, source: str) -> mujoco.MjModel:
+    # never while the Python fallback's callbacks are installed
+    from .dispatch import compiling
     try:
-        return spec.compile()
+        with compiling():
+            return spec.compile()
     except Exception as e:
         raise ValueError(f"{source}: MuJoCo could not compile the model: {e}") from None
 

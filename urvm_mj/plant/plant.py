@@ -1,30 +1,64 @@
-"""``urvm_mj.Plant``: the URVM simulated by MuJoCo with the hydrodynamic layer acting at every step."""
+"""``urvm_mj.Plant``: the URVM simulated by MuJoCo with the hydrodynamic layer acting at every step.
+
+Ownership: a Plant owns its MjModel, MjData and (native backend) the plugin's per-data memory;
+nothing is shared with another Plant. ``copy.copy``, ``copy.deepcopy`` and pickling make a new,
+fully independent Plant: rebuilt around an exact copy of the compiled model with the same
+constructor options, then given the full MuJoCo state (``mjSTATE_INTEGRATION``: time, qpos, qvel,
+act, warm start, ctrl, applied forces, plugin state), the current and the inputs, so it steps
+bit-identically to the original. A Plant whose current is a function that cannot be pickled (a
+lambda, a closure) refuses to be pickled.
+
+Errors: an exception raised by user code during a step (a current function, a ``Current`` of one's
+own) is raised from that ``step`` call as itself, with notes naming the callable and the time; the
+step is undone (state before it, derived quantities re-evaluated). A state that stops being
+finite, or whose qpos / qvel / act entries exceed ``STATE_BOUND`` (1e10: m, rad, m/s, rad/s), raises
+``SimulationDiverged`` with the last sane state, the same way.
+"""
+import copy
+import pickle
 from dataclasses import dataclass
 
 import mujoco
 import numpy as np
 
+from .. import checks, native
 from ..hydro import as_current, coriolis_wrench
+from ..hydro.current import checked
 from ..spatial3 import skew
-from ..state import State, euler_to_quat, quat_to_rotation, rotation_to_euler
+from ..state import State, euler_to_quat, free_joint_to_fossen, quat_to_rotation
 from ..thrusters import thruster_map
-from .annotations import parse
 from . import backends
+from .annotations import parse
 from .model_io import compile_spec, keep_full_mass_matrix, load_spec, weld_vehicle
 
 INTEGRATORS = {"rk4": mujoco.mjtIntegrator.mjINT_RK4, "euler": mujoco.mjtIntegrator.mjINT_EULER,
                "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST}
 
 
+# a qpos / qvel / act entry beyond this magnitude is a divergence, finite or not (the same bound
+# as urvm_step_n's URVM_STATE_BOUND in the native plugin)
+STATE_BOUND = 1e10
+FULL_STATE = mujoco.mjtState.mjSTATE_INTEGRATION
+
+
 class SimulationDiverged(RuntimeError):
     """The state stopped being finite. ``t`` and ``last_state`` tell where it was last sane."""
 
     def __init__(self, t, last_state, why):
-        self.t, self.last_state = t, last_state
+        self.t, self.last_state, self.why = t, last_state, why
         super().__init__(f"simulation diverged at t = {t:.6g} s ({why}); last finite state at "
-                         f"t = {last_state.t:.6g} s: eta = {np.round(last_state.eta, 6).tolist()}, "
-                         f"nu = {np.round(last_state.nu, 6).tolist()}, q = {np.round(last_state.q, 6).tolist()}, "
-                         f"qd = {np.round(last_state.qd, 6).tolist()}")
+                         f"t = {last_state.t:.6g} s: eta = {_rounded(last_state.eta)}, "
+                         f"nu = {_rounded(last_state.nu)}, q = {_rounded(last_state.q)}, "
+                         f"qd = {_rounded(last_state.qd)}")
+
+    def __reduce__(self):
+        # picklable (a multiprocessing pool hands it back to the parent; D11)
+        return (type(self), (self.t, self.last_state, self.why))
+
+
+def _rounded(v):
+    # Python's round: numpy's scales by 1e6 first, which overflows (and warns) beyond 1e302
+    return [round(x, 6) for x in np.asarray(v, dtype=float).tolist()]
 
 
 @dataclass(frozen=True)
@@ -47,15 +81,45 @@ def rigid_inertia(m, b):
     return np.block([[mass * np.eye(3), -mass * S], [mass * S, Ic - mass * S @ S]])
 
 
-def _vector(x, n, name):
-    if x is None:
-        return np.zeros(n)
-    a = np.asarray(x, dtype=float).reshape(-1)
-    if a.shape != (n,):
-        raise ValueError(f"{name} must have {n} entries, got {a.size}: {np.asarray(x).tolist()}")
-    if not np.all(np.isfinite(a)):
-        raise ValueError(f"{name} is not finite: {a.tolist()}")
-    return a
+_vector = checks.vector
+
+
+_W = mujoco.mjtWarning
+_UNSTABLE = (_W.mjWARN_BADQPOS, _W.mjWARN_BADQVEL, _W.mjWARN_BADQACC, _W.mjWARN_INERTIA)
+# the warnings whose count rising during a forward or a step marks it as diverged: a compiled model's
+# mass matrix is positive definite at every finite configuration (the compiler refuses massless
+# moving bodies), so MuJoCo finds it singular only at a state already blowing up
+_DIVERGING = (_W.mjWARN_BADQACC, _W.mjWARN_INERTIA)
+
+
+def quiet_divergence_warnings(d):
+    """MuJoCo prints the first bad-qpos/qvel/qacc and singular-inertia warning of a data to stderr
+    ("WARNING: Nan, Inf or huge value ...", "Inertia matrix is too close to singular ..."); a Plant
+    raises SimulationDiverged instead, so those counters of its data start at 1 (MuJoCo prints only
+    when a counter is 0; it still counts, which the divergence checks use)."""
+    for w in _UNSTABLE:
+        d.warning[w].number = max(1, d.warning[w].number)
+
+
+def _diverging_count(d):
+    return d.warning[_DIVERGING[0]].number + d.warning[_DIVERGING[1]].number
+
+
+def _within_bound(v, name):
+    """A control (the thruster voltages, MuJoCo's ctrl) refused beyond STATE_BOUND, naming the field:
+    MuJoCo treats |ctrl| > 1e10 as unstable (it warns on stderr and zeroes every control, a silent
+    wrong result). Torques and wrenches have no such check in MuJoCo: any finite one is applied,
+    and a divergence it causes is reported as one."""
+    if max(map(abs, v.tolist()), default=0.0) > STATE_BOUND:
+        raise ValueError(f"{name} = {v.tolist()} is beyond STATE_BOUND = {STATE_BOUND:g} "
+                         f"(MuJoCo's bound on controls)")
+    return v
+
+
+def _in_bounds(d):
+    """qpos, qvel and act finite and within STATE_BOUND (NaN compares false)."""
+    return bool(np.all(np.abs(d.qpos) <= STATE_BOUND) and np.all(np.abs(d.qvel) <= STATE_BOUND)
+                and np.all(np.abs(d.act) <= STATE_BOUND))
 
 
 class Plant:
@@ -63,22 +127,28 @@ class Plant:
 
     Parameters come from the MJCF's ``urvm:`` annotations (see ``urvm_mj.plant.annotations``).
     ``fixed_base=True`` welds the vehicle to the world (thesis 5.3.2) from the same file.
+
+    Threads: separate Plants, of either backend, may be built, stepped and freed in any number of
+    threads at once, beside ``mujoco.rollout`` batches and compilations (MuJoCo's process-global
+    callbacks are routed by model, ``urvm_mj.plant.dispatch``), each bit-identical to a serial run.
+    One Plant is not shareable: like its MjData, it belongs to one thread at a time (its state,
+    inputs and scratch change in every call). Without the native library the Python backend's
+    Plants take turns under one process lock.
     """
 
     def __init__(self, mjcf=None, *, fixed_base=False, added_mass=True, drag=True, buoyancy=True,
                  thrusters=True, gravity=True, integrator="rk4", timestep=0.001, current=None,
                  backend=None):
-        if integrator not in INTEGRATORS:
+        if not isinstance(integrator, str) or integrator not in INTEGRATORS:
             raise ValueError(f"integrator must be one of {sorted(INTEGRATORS)}, got {integrator!r}")
-        if not (np.isfinite(timestep) and timestep > 0):
-            raise ValueError(f"timestep must be a positive number of seconds, got {timestep!r}")
+        timestep = checks.scalar(timestep, "timestep (s)", positive=True)
         spec, source = load_spec(mjcf)
         if fixed_base:
             weld_vehicle(spec, source)
         # backend: "native" (urvm.hydro MuJoCo plugin, default when built) or "python" (layer.py)
-        self.backend = backends.resolve(backend)
+        backend = backends.resolve(backend)
         flags = dict(added_mass=added_mass, drag=drag, buoyancy=buoyancy, thrusters=thrusters)
-        backends.prepare_spec(self.backend, spec, **flags)
+        backends.prepare_spec(backend, spec, **flags)
         m = compile_spec(spec, source)
         hydro = parse(m, source)
         wet = [bh.body_id for bh in hydro.bodies if added_mass and np.any(bh.added_mass)]
@@ -88,12 +158,22 @@ class Plant:
         m.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_AUTORESET   # a NaN must surface, not reset
         if not gravity:
             m.opt.gravity[:] = 0.0
+        self._build(m, source, dict(fixed_base=fixed_base, integrator=integrator, backend=backend, **flags))
+        self.set_current(current)
+        self._forward()
+
+    def _build(self, m, source, options):
+        """The Plant around its compiled model ``m`` (which it owns from here on)."""
+        self._options = options
         self.source = source
-        self.fixed_base = fixed_base
-        self.integrator = integrator
+        self.fixed_base = options["fixed_base"]
+        self.integrator = options["integrator"]
+        self.backend = options["backend"]
+        flags = {k: options[k] for k in ("added_mass", "drag", "buoyancy", "thrusters")}
         self.hydro = parse(m, source)
         self.model = m
         self.data = mujoco.MjData(m)
+        quiet_divergence_warnings(self.data)
         self.layer = backends.make_layer(self.backend, m, self.data, self.hydro, **flags)
         h = self.hydro
         self._free = any(m.jnt_type[j] == int(mujoco.mjtJoint.mjJNT_FREE) for j in range(m.njnt))
@@ -110,9 +190,64 @@ class Plant:
                                  and b != h.vehicle_body_id)
         self._hydro_of = {bh.body_id: bh for bh in h.bodies}
         self._rigid = {b: rigid_inertia(m, b) for b in range(1, m.nbody)}
-        self.set_current(current)
-        with self.layer.callbacks():
-            mujoco.mj_forward(m, self.data)
+        self._nfull = mujoco.mj_stateSize(m, FULL_STATE)
+
+    # -- ownership: copies are new Plants (module docstring) ----------------------------------
+    # The copy is built around an exact copy of the compiled model (MuJoCo's binary model format
+    # for a pickle, mj_copyModel for a copy): re-reading the MJCF would not be exact (MjSpec.to_xml
+    # writes 6 digits) and the file may have changed. Then the full state is copied.
+    def _snapshot(self, portable, memo=None):
+        full = np.empty(self._nfull)
+        mujoco.mj_getState(self.model, self.data, full, FULL_STATE)
+        model = pickle.dumps(self.model) if portable else copy.deepcopy(self.model)
+        cur = self._current if memo is None else copy.deepcopy(self._current, memo)
+        return {"model": model, "source": self.source, "options": dict(self._options), "full_state": full,
+                "current": cur, "wrench": np.array(self.layer.wrench, dtype=float),
+                "inputs": tuple(np.array(x) for x in self._inputs)}
+
+    def _restore_snapshot(self, snap):
+        opts = snap["options"]
+        model = snap["model"]
+        if isinstance(model, bytes):
+            if opts["backend"] == "native":
+                backends.resolve("native")   # the plugin is registered before the model is read
+            model = pickle.loads(model)
+        if opts["backend"] == "native":
+            try:
+                native.instance(model)
+            except ValueError:
+                raise ValueError("cannot rebuild the Plant: its model's urvm.hydro plugin slot names "
+                                 "another plugin in this process (plugin libraries loaded in another "
+                                 "order)") from None
+        self._build(model, snap["source"], opts)
+        full = snap["full_state"]
+        self.set_current(snap["current"])
+        self.layer.wrench = snap["wrench"]
+        mujoco.mj_setState(self.model, self.data, full, FULL_STATE)
+        self._inputs = snap["inputs"]
+        self._forward()
+
+    def __getstate__(self):
+        try:
+            pickle.dumps(self._current)
+        except Exception as e:
+            raise TypeError(f"this Plant cannot be pickled: its current {self._current!r} cannot be ({e}); "
+                            f"use a module-level function or a urvm_mj.hydro Current") from e
+        return self._snapshot(portable=True)
+
+    def __setstate__(self, snap):
+        self._restore_snapshot(snap)
+
+    def __copy__(self):
+        new = Plant.__new__(Plant)
+        new._restore_snapshot(self._snapshot(portable=False))
+        return new
+
+    def __deepcopy__(self, memo):
+        new = Plant.__new__(Plant)
+        memo[id(self)] = new
+        new._restore_snapshot(self._snapshot(portable=False, memo=memo))
+        return new
 
     # -- description ------------------------------------------------------------------------
     def _descends(self, b, root):
@@ -131,6 +266,31 @@ class Plant:
         return len(self.hydro.thrusters)
 
     @property
+    def floating(self):
+        """True when the vehicle has a free joint (False for ``fixed_base``)."""
+        return self._free
+
+    @property
+    def qpos_adr(self):
+        """Addresses of the arm joints in ``data.qpos`` (state order q1..qn); a copy."""
+        return self._q_adr.copy()
+
+    @property
+    def dof_adr(self):
+        """Addresses of the arm joints in ``data.qvel`` / ``qfrc_*`` (state order); a copy."""
+        return self._v_adr.copy()
+
+    @property
+    def thruster_actuator_ids(self):
+        """MuJoCo actuator ids of the thrusters (``data.ctrl`` index of each voltage); a copy."""
+        return self._thr_act.copy()
+
+    @property
+    def thruster_act_adr(self):
+        """``data.act`` address of each thruster's [Omega, u_a] pair; a copy."""
+        return self._thr_adr.copy()
+
+    @property
     def timestep(self):
         return float(self.model.opt.timestep)
 
@@ -140,7 +300,7 @@ class Plant:
 
     def thruster_map(self):
         """Lambda (eq 4.46), 6 x h, from the thruster sites, about the vehicle CoM, body frame."""
-        m, d = self.model, self.data
+        d = self.data
         vb = self.hydro.vehicle_body_id
         R0 = d.xmat[vb].reshape(3, 3)
         pos, dirs = [], []
@@ -154,9 +314,7 @@ class Plant:
     def state(self) -> State:
         d = self.data
         if self._free:
-            R = quat_to_rotation(d.qpos[3:7])
-            eta = np.concatenate((d.qpos[:3], rotation_to_euler(R)))
-            nu = np.concatenate((R.T @ d.qvel[:3], d.qvel[3:6]))
+            eta, nu = free_joint_to_fossen(d.qpos[:7], d.qvel[:6])   # the formula run_batch uses
         else:
             eta = np.zeros(6)
             nu = np.zeros(6)
@@ -166,7 +324,12 @@ class Plant:
     def set_state(self, state=None, *, t=None, eta=None, nu=None, q=None, qd=None, omega=None, ua=None):
         """Set any subset of the state (or a whole ``State``); the rest is kept."""
         if state is not None:
-            t, eta, nu, q, qd, omega, ua = state.t, state.eta, state.nu, state.q, state.qd, state.omega, state.ua
+            if not isinstance(state, State):
+                raise ValueError(f"set_state: state must be a urvm_mj.State (or give the parts as "
+                                 f"keywords t=, eta=, nu=, q=, qd=, omega=, ua=), got "
+                                 f"{type(state).__name__} {state!r}")
+            t, eta, nu, q, qd = state.t, state.eta, state.nu, state.q, state.qd
+            omega, ua = state.omega, state.ua
         d = self.data
         vals = {}
         for name, x, n in (("eta", eta, 6), ("nu", nu, 6), ("q", q, self.n_joints), ("qd", qd, self.n_joints),
@@ -179,9 +342,26 @@ class Plant:
                     raise ValueError(f"set_state: {name} = {vals[name].tolist()} but the vehicle is welded "
                                      f"to the world (fixed_base=True); only zeros are possible")
         if t is not None:
-            if not np.isfinite(t):
-                raise ValueError(f"set_state: t = {t} is not finite")
-            d.time = float(t)
+            t = checks.scalar(t, "set_state: t (s)")
+        before = np.empty(self._nfull)
+        mujoco.mj_getState(self.model, d, before, FULL_STATE)
+        try:
+            self._write_state(t, vals)
+            self._forward()
+        except BaseException as e:   # user code raised or the new state has no finite dynamics: keep the old
+            mujoco.mj_setState(self.model, d, before, FULL_STATE)
+            self._refresh()
+            if isinstance(e, SimulationDiverged):   # reported at the kept state, naming what was set
+                set_ = ", ".join([f"t = {t}"] * (t is not None)
+                                 + [f"{k} = {v.tolist()}" for k, v in vals.items()])
+                raise SimulationDiverged(d.time, self.state, f"set_state({set_}): {e.why}; the state "
+                                         f"was not changed") from None
+            raise
+
+    def _write_state(self, t, vals):
+        d = self.data
+        if t is not None:
+            d.time = t
         if self._free:
             if "eta" in vals:
                 d.qpos[:3] = vals["eta"][:3]
@@ -198,16 +378,47 @@ class Plant:
             d.act[self._thr_adr] = vals["omega"]
         if "ua" in vals:
             d.act[self._thr_adr + 1] = vals["ua"]
-        with self.layer.callbacks():
-            mujoco.mj_forward(self.model, d)
 
     def reset(self):
-        """Back to the model's reference state at t = 0, still water kept as configured."""
+        """Back to the model's reference state at t = 0 with zero inputs (the external wrench too);
+        the current is kept as configured."""
         self.layer.forget(self.data)
         mujoco.mj_resetData(self.model, self.data)
+        quiet_divergence_warnings(self.data)
         self._inputs = (np.zeros(self.n_joints), np.zeros(self.n_thrusters), np.zeros(6))
-        with self.layer.callbacks():
-            mujoco.mj_forward(self.model, self.data)
+        self.layer.wrench = self._inputs[2]
+        self._forward()
+
+    def _forward(self):
+        """mj_forward in the layer's callbacks block, which raises what user code raised inside;
+        SimulationDiverged if the derivatives it gives are not finite (no silent NaN)."""
+        d = self.data
+        warned = _diverging_count(d)
+        with self.layer.callbacks(), np.errstate(all="ignore"):
+            mujoco.mj_forward(self.model, d)
+        if _diverging_count(d) != warned:
+            raise SimulationDiverged(d.time, self.state, "MuJoCo found the accelerations or the mass matrix "
+                                     "degenerate (non-finite or singular) at this state and inputs")
+        for name, x in (("accelerations", d.qacc), ("thruster state derivatives", d.act_dot),
+                        ("actuator forces", d.actuator_force)):
+            if not np.all(np.isfinite(x)):
+                raise SimulationDiverged(d.time, self.state, f"non-finite {name} at this state and inputs")
+
+    def _refresh(self):
+        """Re-evaluate the derived quantities (qacc, forces, sites) at a restored state, so that
+        end_effector(), thrust() and data.* describe it (D20). Only on the way to raising an error:
+        a second error of the user's code here is dropped for the first."""
+        try:
+            with self.layer.callbacks(), np.errstate(all="ignore"):
+                mujoco.mj_forward(self.model, self.data)
+        except Exception:
+            pass
+
+    def _undone(self, e):
+        """The step that raised ``e`` was undone (its state restored): re-evaluate, and say so."""
+        self._refresh()
+        e.add_note(f"Plant.step: the step from t = {self.data.time!r} s was undone (the plant is at "
+                   f"its state before it)")
 
     @property
     def inputs(self):
@@ -215,17 +426,26 @@ class Plant:
         return self._inputs
 
     def set_current(self, current):
-        """A constant world-frame velocity, a ``urvm_mj.hydro.Current`` or ``fn(t) -> (v_f, a_f)``."""
-        self.layer.current = as_current(current)
+        """A constant world-frame velocity, a ``urvm_mj.hydro.Current`` or ``fn(t) -> (v_f, a_f)``.
+
+        A function, or a Current subclass of one's own, is called during the steps (its output is
+        checked; what it raises is raised from the step); the built-in Constant, Step and Pulse are
+        evaluated by the native plugin itself."""
+        c = as_current(current)
+        # the Python layer calls what it is given: a user callable goes in with its checks
+        self.layer.current = c if self.backend == "native" else checked(c)
+        self._current = c
 
     @property
     def current(self):
-        return self.layer.current
+        return self._current
 
     # -- stepping ---------------------------------------------------------------------------
     def _apply_inputs(self, tau, voltage, wrench):
+        # all three checked before any is written: a refused call changes nothing
         tau = _vector(tau, self.n_joints, "tau (joint torques, N m)")
-        voltage = _vector(voltage, self.n_thrusters, "voltage (thruster armature voltages, V)")
+        voltage = _within_bound(_vector(voltage, self.n_thrusters, "voltage (thruster armature voltages, V)"),
+                                "voltage")
         wrench = _vector(wrench, 6, "wrench (body-frame [X Y Z K M N] at the vehicle CoM)")
         d = self.data
         d.qfrc_applied[:] = 0.0
@@ -236,41 +456,58 @@ class Plant:
         self._inputs = (tau, voltage, wrench)
 
     def step(self, tau=None, voltage=None, wrench=None, n=1):
-        """Advance n steps holding the inputs (zero where None); returns the new State."""
-        if int(n) != n or n < 1:
-            raise ValueError(f"n must be a positive integer number of steps, got {n!r}")
+        """Advance n steps holding the inputs (zero where None); returns the new State.
+
+        A step that diverges (non-finite, or beyond STATE_BOUND) or whose user code raises is
+        undone: the plant is left at the state before it (the steps before it are kept) and the
+        SimulationDiverged, or the user's exception, is raised. A voltage beyond STATE_BOUND (1e10 V,
+        MuJoCo's bound on controls) is refused with a ValueError naming it, before anything is written."""
+        n = checks.count(n, "step: n (number of steps)", minimum=1)
         self._apply_inputs(tau, voltage, wrench)
         m, d = self.model, self.data
-        bad = mujoco.mjtWarning.mjWARN_BADQACC
-        with self.layer.callbacks(), np.errstate(all="ignore"):   # divergence is reported, not warned
+        # a callbacks() block raises, when it ends, what user code raised inside: one block per
+        # step on the Python backend, so the step that failed is the one undone
+        with np.errstate(all="ignore"):   # divergence is reported, not warned
             if self.backend == "native":
-                good = self.layer.step_n(m, d, int(n))   # the n steps in C; stops at a non-finite one
+                try:
+                    with self.layer.callbacks():
+                        good = self.layer.step_n(m, d, n)   # the n steps in C; stops at a bad one, undoes it
+                except BaseException as e:
+                    self._undone(e)
+                    raise
                 if good < n:
-                    raise SimulationDiverged(d.time + m.opt.timestep, self.state,
-                                             "non-finite accelerations or state")
+                    self._refresh()
+                    raise SimulationDiverged(d.time + m.opt.timestep, self.state, self._why_bad())
             else:
-                self._step_n(m, d, int(n), bad)
+                self._step_n(m, d, n)
         return self.state
 
-    def _step_n(self, m, d, n, bad):
+    def _why_bad(self):
+        return (f"non-finite accelerations or state, a singular mass matrix, or |qpos|, |qvel| or |act| "
+                f"> {STATE_BOUND:g}")
+
+    def _step_n(self, m, d, n):
+        last = np.empty(self._nfull)
         for _ in range(n):
-            last = (d.time, d.qpos.copy(), d.qvel.copy(), d.act.copy())
-            warned = d.warning[bad].number
-            mujoco.mj_step(m, d)
-            if d.warning[bad].number != warned or not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))
-                                                       and np.all(np.isfinite(d.act))):
+            mujoco.mj_getState(m, d, last, FULL_STATE)
+            warned = _diverging_count(d)
+            try:
+                with self.layer.callbacks():
+                    mujoco.mj_step(m, d)
+            except BaseException as e:   # user code in a callback: undo the half-done step (D19)
+                mujoco.mj_setState(m, d, last, FULL_STATE)
+                self._undone(e)
+                raise
+            if _diverging_count(d) != warned or not _in_bounds(d):
                 t_bad = d.time
-                d.time, d.qpos[:], d.qvel[:], d.act[:] = last
-                last_state = self.state
-                raise SimulationDiverged(t_bad, last_state, "non-finite accelerations or state")
+                mujoco.mj_setState(m, d, last, FULL_STATE)
+                self._refresh()
+                raise SimulationDiverged(t_bad, self.state, self._why_bad())
 
     def forward(self, tau=None, voltage=None, wrench=None):
         """Evaluate MuJoCo's forward dynamics at the current state with these inputs (no advance)."""
         self._apply_inputs(tau, voltage, wrench)
-        with self.layer.callbacks():
-            mujoco.mj_forward(self.model, self.data)
-        if not np.all(np.isfinite(self.data.qacc)):
-            raise SimulationDiverged(self.data.time, self.state, "non-finite accelerations")
+        self._forward()
 
     def accelerations(self, tau=None, voltage=None, wrench=None) -> Accelerations:
         """nu_dot, qdd, omega_dot, ua_dot at the current state without advancing."""
@@ -284,7 +521,8 @@ class Plant:
         else:
             nu_dot = np.zeros(6)
         return Accelerations(nu_dot=nu_dot, qdd=d.qacc[self._v_adr].copy(),
-                             omega_dot=d.act_dot[self._thr_adr].copy(), ua_dot=d.act_dot[self._thr_adr + 1].copy())
+                             omega_dot=d.act_dot[self._thr_adr].copy(),
+                             ua_dot=d.act_dot[self._thr_adr + 1].copy())
 
     # -- outputs ----------------------------------------------------------------------------
     def end_effector(self):
@@ -299,7 +537,8 @@ class Plant:
         return self.data.actuator_force[self._thr_act].copy()
 
     def kinetic_energy(self):
-        """1/2 sum_i (nu_i^T M_RB,i nu_i + nu_r,i^T M_A,i nu_r,i): rigid plus added mass relative to the water."""
+        """1/2 sum_i (nu_i^T M_RB,i nu_i + nu_r,i^T M_A,i nu_r,i): rigid plus added mass relative to
+        the water."""
         m, d = self.model, self.data
         ke = 0.0
         for b in range(1, m.nbody):
@@ -319,6 +558,9 @@ class Plant:
     def hydro_wrenches(self, *, evaluate=True):
         """{body: {"added_mass", "drag", "buoyancy"}: body-frame wrench at the body origin} at the
         current state and last inputs; "added_mass" includes its acceleration term -M_A nu_dot.
+        With either backend the terms are computed by the Python force model (``forces.py``) with
+        the laws and annotations the plugin uses (for the native backend: recomputed, not read from
+        the plugin; tests/native/test_plugin.py checks they are the forces the plugin applied).
         ``evaluate=False``: the data was just evaluated (``forward``) at this state; don't redo it."""
         if evaluate:
             self.forward(*self._inputs)
@@ -336,7 +578,8 @@ class Plant:
         """The wrench the arm exerts on the vehicle (eq 3.46-3.49): body frame, at the vehicle CoM,
         Fossen order, at the current state and last inputs. Computed as minus the Newton-Euler
         balance of the arm's bodies (inertial minus gravity and fluid forces), so it includes the
-        joint-1 motor reaction and every hydrodynamic load the arm passes on.
+        joint-1 motor reaction and every hydrodynamic load the arm passes on. The fluid terms are
+        those of ``hydro_wrenches`` (recomputed in Python with the native backend too).
         ``evaluate=False``: the data was just evaluated (``forward``) at this state; don't redo it."""
         if evaluate:
             self.forward(*self._inputs)

@@ -3,7 +3,7 @@
 States per thruster: propeller rate Omega (rad/s) and axial inflow speed u_a (m/s).
 Input: armature voltage v_a (V). All functions broadcast over arrays of thrusters.
 
-Four-quadrant mapping with atan2 (READING-NOTES #12). With phi = atan2(u_a, u_p), eq 4.33
+Four-quadrant mapping with atan2 (assumption A12). With phi = atan2(u_a, u_p), eq 4.33
 (Omega > 0) and eq 4.34 (Omega < 0) both reduce to alpha_e = pi/2 - p - phi (mod 2 pi),
 and eq 4.38 to theta = phi. This is continuous through Omega = 0 (the thesis' alpha_e = 0
 there, eq 5.18c, would make the loads jump), finite for every (Omega, u_a), and exactly odd:
@@ -17,7 +17,7 @@ import numpy as np
 
 @dataclass(frozen=True)
 class HealeyParams:
-    """Thruster parameters (Appendix E.3). READING-NOTES #4, #5: k1..k4, kh as identified by
+    """Thruster parameters (Appendix E.3). assumptions A4, A5: k1..k4, kh as identified by
     Healey; prop_radius 0.0381 m (the same number the thesis also uses as armature resistance)."""
     k1: float = 70.15            # 1/s, back-emf + damping (eq 4.29)
     k2: float = 1133.2           # rad/(V s^2), voltage gain (eq 4.29)
@@ -89,12 +89,13 @@ def thruster_derivatives(p: HealeyParams, rho, omega, ua, voltage, u0):
     """(Omega_dot, u_a_dot, thrust) for armature voltage v_a and shroud axial speed u0.
 
     u0: the shroud's speed along the thruster axis relative to the water (eq 4.44 with the
-    current included, READING-NOTES #13). eq 5.25 uses v_a (READING-NOTES #3):
+    current included, assumption A13). eq 5.25 uses v_a (assumption A3):
         Omega_dot = -k1 Omega + k2 v_a - kh tau_L                (eq 4.30 / 5.25)
         u_a_dot   = -(k4/k3) ubar |ubar| + tau / k3,  ubar = u_a - u0   (eq 4.41 / 5.26)
     """
     thrust, tau_l = propeller_loads(p, rho, omega, ua)
     ubar = np.asarray(ua, dtype=float) - u0
-    omega_dot = -p.k1 * np.asarray(omega, dtype=float) + p.k2 * np.asarray(voltage, dtype=float) - p.kh * tau_l
+    omega = np.asarray(omega, dtype=float)
+    omega_dot = -p.k1 * omega + p.k2 * np.asarray(voltage, dtype=float) - p.kh * tau_l
     ua_dot = (-p.k4 * ubar * np.abs(ubar) + thrust) / p.k3
     return omega_dot, ua_dot, thrust

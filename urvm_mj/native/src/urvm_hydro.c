@@ -1,6 +1,6 @@
 /* urvm.hydro: the urvm-mj hydrodynamic layer and Healey thrusters as a MuJoCo engine plugin.
  *
- * The C twin of urvm_mj/plant/layer.py (the readable reference and the test oracle). Same
+ * The C twin of urvm_mj/plant/forces.py (the readable reference and the test oracle). Same
  * annotations (urvm:<body>:<field> custom numerics, see urvm_mj/plant/annotations.py), same laws:
  *
  *   passive stage (mj_passive, after M is built and factorised, before anything uses it), for
@@ -98,10 +98,14 @@ typedef struct {
   mjtNum *Fc, *Ic, *acc0;   /* per body: spatial force, inertia, bias acceleration (com-based) */
   mjtNum *M_aug, *thrust;
   int have_aug;
-  /* optional per-data current function (urvm_set_current_fn), cached per time */
-  void (*cfn)(double t, double* out6);
+  /* optional per-data current function (urvm_set_current_fn), evaluated once per forward
+   * evaluation (passive() refreshes it, act_dot() of the same evaluation reuses it). A nonzero
+   * return means the function failed (a Python exception, held by the caller): cerr is set, the
+   * function is not called again and zero flow is used until urvm_step_n or
+   * urvm_current_error sees the flag, so the step is abandoned instead of going on with NaN. */
+  int (*cfn)(double t, double* out6);
   mjtNum ct, cv[6];
-  int cvalid;
+  int cvalid, cerr;
   /* the model this configuration was read from (mujoco.rollout may step one mjData with several
    * models of the same size, e.g. a set of parameter errors): its address and its numerics */
   const mjModel* model;
@@ -177,8 +181,11 @@ static void eig6(const mjtNum A[36], mjtNum ev[6]) {
 
 /*------------------------------------- configuration ----------------------------------------*/
 
+/* per-body annotations: <numeric> fields and <text> fields (urvm_mj.model.mjcf_read's NUMERIC_FIELDS
+ * and TEXT_FIELDS, checked by tests/native/test_field_tables.py) */
 static const char* BODY_FIELDS[] = {"added_mass", "displaced_mass", "buoyancy_center", "drag_coef",
-                                    "drag_area", "rot_drag_coef", "dry", "drag_geom", NULL};
+                                    "drag_area", "rot_drag_coef", "dry", NULL};
+static const char* BODY_TEXT_FIELDS[] = {"drag_geom", NULL};
 static const char* HEALEY_ORDER[] = {"k1", "k2", "kh", "k3", "k4", "prop_radius", "gear_ratio",
                                      "pitch", "tunnel_area", "cl_max", "cd_max"};
 
@@ -224,17 +231,19 @@ static void fmt_vec(char* buf, int n, const mjtNum* v, int k) {
   if (used < n) snprintf(buf + used, n - used, "]");
 }
 
-static int is_body_field(const char* f) {
-  for (int i = 0; BODY_FIELDS[i]; i++) if (!strcmp(f, BODY_FIELDS[i])) return 1;
+static int in_table(const char* f, const char** table) {
+  for (int i = 0; table[i]; i++) if (!strcmp(f, table[i])) return 1;
   return 0;
 }
 
-/* every "urvm:" annotation must be one the layer understands (catches typos) */
-static int check_names(const mjModel* m, const char* name, char* err, int n) {
+/* every "urvm:" annotation must be one the layer understands (catches typos); is_text: a <text>
+ * element (its fields are BODY_TEXT_FIELDS), else a <numeric> (BODY_FIELDS and the globals) */
+static int check_names(const mjModel* m, const char* name, int is_text, char* err, int n) {
   if (strncmp(name, "urvm:", 5)) return 0;
   const char* rest = name + 5;
-  if (!strcmp(rest, "fluid:density") || !strcmp(rest, "thruster")) return 0;
-  if (!strncmp(rest, "thruster:", 9)) {
+  const char** fields_of_kind = is_text ? BODY_TEXT_FIELDS : BODY_FIELDS;
+  if (!is_text && (!strcmp(rest, "fluid:density") || !strcmp(rest, "thruster"))) return 0;
+  if (!is_text && !strncmp(rest, "thruster:", 9)) {
     if (mj_name2id(m, mjOBJ_ACTUATOR, rest + 9) >= 0) return 0;
   } else {
     const char* colon = strrchr(rest, ':');
@@ -245,13 +254,25 @@ static int check_names(const mjModel* m, const char* name, char* err, int n) {
         memcpy(body, rest, len);
         body[len] = 0;
         int b = mj_name2id(m, mjOBJ_BODY, body);
-        if (b > 0 && is_body_field(colon + 1)) return 0;
+        if (b > 0 && in_table(colon + 1, fields_of_kind)) return 0;
+        if (b > 0 && in_table(colon + 1, is_text ? BODY_FIELDS : BODY_TEXT_FIELDS)) {
+          return fail(err, n, "annotation '%s' must be a <%s> element, not a <%s>", name,
+                      is_text ? "numeric" : "text", is_text ? "text" : "numeric");
+        }
       }
     }
   }
+  char fields[256] = "";
+  for (int i = 0; fields_of_kind[i]; i++) {
+    size_t used = strlen(fields);
+    snprintf(fields + used, sizeof(fields) - used, i ? " %s" : "%s", fields_of_kind[i]);
+  }
+  if (is_text) {
+    return fail(err, n, "unknown <text> annotation '%s' (expected urvm:<body>:<field> with field one of %s)",
+                name, fields);
+  }
   return fail(err, n, "unknown annotation '%s' (expected urvm:fluid:density, urvm:thruster[:<actuator>] "
-              "or urvm:<body>:<field> with field one of added_mass displaced_mass buoyancy_center "
-              "drag_coef drag_area rot_drag_coef dry drag_geom)", name);
+              "or urvm:<body>:<field> with field one of %s)", name, fields);
 }
 
 static int parse_added_mass(const mjtNum* v, int size, const char* where, mjtNum MA[36], char* err, int n) {
@@ -415,8 +436,8 @@ static void urvm_free(Urvm* u) {
 static int urvm_parse(const mjModel* m, int instance, Urvm* u, char* err, int n) {
   char key[512], where[600], vb[512];
   int size;
-  for (int i = 0; i < m->nnumeric; i++) if (check_names(m, m->names + m->name_numericadr[i], err, n)) return -1;
-  for (int i = 0; i < m->ntext; i++) if (check_names(m, m->names + m->name_textadr[i], err, n)) return -1;
+  for (int i = 0; i < m->nnumeric; i++) if (check_names(m, m->names + m->name_numericadr[i], 0, err, n)) return -1;
+  for (int i = 0; i < m->ntext; i++) if (check_names(m, m->names + m->name_textadr[i], 1, err, n)) return -1;
 
   const mjtNum* rho = numeric(m, "urvm:fluid:density", &size);
   u->rho = 998.0;
@@ -623,7 +644,10 @@ static void current(Urvm* u, const mjtNum* st, mjtNum t, mjtNum v[3], mjtNum a[3
     return;
   }
   if (!u->cvalid || u->ct != t) {
-    u->cfn(t, u->cv);
+    if (u->cerr || u->cfn(t, u->cv)) {
+      u->cerr = 1;
+      memset(u->cv, 0, sizeof(u->cv));
+    }
     u->ct = t;
     u->cvalid = 1;
   }
@@ -844,6 +868,7 @@ static Urvm* config(const mjModel* m, mjData* d, int instance) {
     return NULL;
   }
   fresh->cfn = u->cfn;
+  fresh->cerr = u->cerr;
   urvm_free(u);
   d->plugin_data[instance] = (uintptr_t) fresh;
   return fresh;
@@ -908,6 +933,7 @@ static void passive(const mjModel* m, mjData* d, int instance) {
   const mjtNum* st = d->plugin_state + m->plugin_stateadr[instance];
   int nv = u->nv, nC = u->nC, nb = u->nb;
   mjtNum vf[3], af[3], afg[3];
+  u->cvalid = 0;   /* a new evaluation: a stateful current function is asked again */
   current(u, st, d->time, vf, af);
   for (int i = 0; i < 3; i++) afg[i] = af[i] - m->opt.gravity[i];
   int augment = u->use_am && !(u->have_aug && !memcmp(d->M, u->M_aug, nC*sizeof(mjtNum)));
@@ -1162,40 +1188,73 @@ int urvm_body_drag(const mjModel* m, int k, const mjtNum nur[6], mjtNum out[6]) 
 }
 
 /* Set (fn != NULL) or clear a current function on one mjData: fn(t, out) writes the world-frame
- * [v_f; a_f] at time t. It overrides the plugin-state current of that data only (not copied by
- * mj_copyData); for the Python backend's arbitrary current callables. Returns 0, -1 if no plugin. */
-int urvm_set_current_fn(mjData* d, int instance, void (*fn)(double, double*)) {
+ * [v_f; a_f] at time t and returns 0, or nonzero when it failed (see Urvm.cerr). It overrides the
+ * plugin-state current of that data only (not copied by mj_copyData); for arbitrary Python current
+ * callables. Returns 0, -1 if no plugin. */
+int urvm_set_current_fn(mjData* d, int instance, int (*fn)(double, double*)) {
   if (instance < 0 || instance >= d->nplugin) return -1;
   Urvm* u = (Urvm*) d->plugin_data[instance];
   if (!u) return -1;
   u->cfn = fn;
-  u->cvalid = 0;
+  u->cvalid = u->cerr = 0;
   return 0;
 }
 
-/* n mj_step calls without leaving C; stops at the first step whose qacc warning fires or whose
- * state is not finite, restores the last finite (time, qpos, qvel, act) and returns the number of
- * good steps (n if none failed). For Plant.step: the Python loop costs more than the step. */
-int urvm_step_n(const mjModel* m, mjData* d, int n) {
+/* Whether the current function of this data failed since the flag was last cleared (1/0; -1 if no
+ * plugin); clear != 0 clears it. For callers of mj_forward / mj_step outside urvm_step_n. */
+int urvm_current_error(mjData* d, int instance, int clear) {
+  if (instance < 0 || instance >= d->nplugin) return -1;
+  Urvm* u = (Urvm*) d->plugin_data[instance];
+  if (!u) return -1;
+  int e = u->cerr;
+  if (clear) u->cerr = u->cvalid = 0;
+  return e;
+}
+
+/* A state entry (qpos, qvel, act) beyond this magnitude counts as diverged: a finite 1e124 is no
+ * more a simulation than a NaN (urvm_mj.plant.plant.STATE_BOUND, the same bound in Python). */
+#define URVM_STATE_BOUND 1e10
+double urvm_state_bound(void) { return URVM_STATE_BOUND; }
+
+static int out_of_bounds(const mjtNum* x, int n) {
+  for (int i = 0; i < n; i++) if (!(fabs(x[i]) <= URVM_STATE_BOUND)) return 1;   /* NaN too */
+  return 0;
+}
+
+/* n mj_step calls without leaving C; stops at the first step whose qacc warning fires, whose state
+ * is not finite or beyond URVM_STATE_BOUND (*why = 1), or whose current function failed (*why = 2),
+ * restores the state before that step (time, qpos, qvel, act, qacc_warmstart; the plugin state is
+ * not changed by a step) and returns the number of good steps (n and *why = 0 if none failed;
+ * -1: out of memory). For Plant.step: the Python loop costs more than the step. */
+int urvm_instance(const mjModel* m);
+
+int urvm_step_n(const mjModel* m, mjData* d, int n, int* why) {
   int nq = m->nq, nv = m->nv, na = m->na;
-  mjtNum* last = (mjtNum*) malloc((1 + nq + nv + na)*sizeof(mjtNum));
+  int inst = urvm_instance(m);
+  *why = 0;
+  mjtNum* last = (mjtNum*) malloc((1 + nq + 2*nv + na)*sizeof(mjtNum));
   if (!last) return -1;
+  mjtNum *lq = last + 1, *lv = lq + nq, *la = lv + nv, *lw = la + na;
   for (int k = 0; k < n; k++) {
     last[0] = d->time;
-    memcpy(last + 1, d->qpos, nq*sizeof(mjtNum));
-    memcpy(last + 1 + nq, d->qvel, nv*sizeof(mjtNum));
-    memcpy(last + 1 + nq + nv, d->act, na*sizeof(mjtNum));
+    memcpy(lq, d->qpos, nq*sizeof(mjtNum));
+    memcpy(lv, d->qvel, nv*sizeof(mjtNum));
+    memcpy(la, d->act, na*sizeof(mjtNum));
+    memcpy(lw, d->qacc_warmstart, nv*sizeof(mjtNum));
     int warned = d->warning[mjWARN_BADQACC].number;
     mj_step(m, d);
-    int bad = d->warning[mjWARN_BADQACC].number != warned;
-    for (int i = 0; i < nq && !bad; i++) bad = !isfinite(d->qpos[i]);
-    for (int i = 0; i < nv && !bad; i++) bad = !isfinite(d->qvel[i]);
-    for (int i = 0; i < na && !bad; i++) bad = !isfinite(d->act[i]);
-    if (bad) {
+    Urvm* u = inst >= 0 ? (Urvm*) d->plugin_data[inst] : NULL;
+    int err = u && u->cerr;
+    int bad = d->warning[mjWARN_BADQACC].number != warned || out_of_bounds(d->qpos, nq)
+              || out_of_bounds(d->qvel, nv) || out_of_bounds(d->act, na);
+    if (err || bad) {
       d->time = last[0];
-      memcpy(d->qpos, last + 1, nq*sizeof(mjtNum));
-      memcpy(d->qvel, last + 1 + nq, nv*sizeof(mjtNum));
-      memcpy(d->act, last + 1 + nq + nv, na*sizeof(mjtNum));
+      memcpy(d->qpos, lq, nq*sizeof(mjtNum));
+      memcpy(d->qvel, lv, nv*sizeof(mjtNum));
+      memcpy(d->act, la, na*sizeof(mjtNum));
+      memcpy(d->qacc_warmstart, lw, nv*sizeof(mjtNum));
+      if (u) u->have_aug = u->cvalid = u->cerr = 0;
+      *why = err ? 2 : 1;
       free(last);
       return k;
     }
@@ -1213,7 +1272,122 @@ int urvm_instance(const mjModel* m) {
   return -1;
 }
 
+/*------------------------------------- the process-wide callback dispatcher -----------------*/
+/* MuJoCo's mjcb_passive, mjcb_act_dyn and mjcb_act_bias are process-global. urvm_mj installs
+ * urvm_cb_passive/act_dyn/act_bias once, permanently (mujoco.set_mjcb_* accept ctypes pointers to
+ * C functions and store them as they are: no Python, no GIL). They forward to the Python layer only
+ * for the models registered here (Python-backend Plants) and return at once, with what MuJoCo does
+ * without a callback, for every other model: native Plants, mujoco.rollout copies, the temporary
+ * models of a compilation. Readers take no lock (atomic slots); writers serialise on a spinlock
+ * (they are rare: one per Plant built or freed). The Python callbacks (ctypes, which take the GIL)
+ * report failure by returning nonzero: the forces they owed become NaN, so the step cannot look
+ * sane, and the Python side raises the recorded exception after MuJoCo returns. */
+#include <stdatomic.h>
+
+enum { URVM_MAX_PY_MODELS = 4096 };
+typedef int (*urvm_py_passive_fn)(const mjModel* m, mjData* d);
+typedef int (*urvm_py_act_fn)(const mjModel* m, mjData* d, int id, int bias, mjtNum* out);
+
+static _Atomic(const mjModel*) py_models[URVM_MAX_PY_MODELS];
+static atomic_int py_nmodel, py_hwm;           /* registered count; slots in use are below hwm */
+static atomic_flag py_lock = ATOMIC_FLAG_INIT;
+static _Atomic(urvm_py_passive_fn) py_passive;
+static _Atomic(urvm_py_act_fn) py_act;
+
+static int py_owned(const mjModel* m) {
+  if (!atomic_load_explicit(&py_nmodel, memory_order_acquire)) return 0;
+  int n = atomic_load_explicit(&py_hwm, memory_order_acquire);
+  for (int i = 0; i < n; i++) if (atomic_load_explicit(py_models + i, memory_order_acquire) == m) return 1;
+  return 0;
+}
+
+/* the Python layer's entry points (set once, before any model is registered) */
+void urvm_dispatch_set_python(urvm_py_passive_fn passive_fn, urvm_py_act_fn act_fn) {
+  atomic_store(&py_passive, passive_fn);
+  atomic_store(&py_act, act_fn);
+}
+
+/* route m's callbacks to Python (0), or -1 when URVM_MAX_PY_MODELS models are registered */
+int urvm_dispatch_register(const mjModel* m) {
+  while (atomic_flag_test_and_set_explicit(&py_lock, memory_order_acquire)) {}
+  int rc = -1, n = atomic_load(&py_hwm);
+  for (int i = 0; i < n && rc; i++) {
+    if (atomic_load(py_models + i) == m) rc = 0;
+  }
+  for (int i = 0; i < n && rc; i++) {
+    if (!atomic_load(py_models + i)) { atomic_store(py_models + i, m); rc = 0; atomic_fetch_add(&py_nmodel, 1); }
+  }
+  if (rc && n < URVM_MAX_PY_MODELS) {
+    atomic_store(py_models + n, m);
+    atomic_fetch_add(&py_nmodel, 1);
+    atomic_store(&py_hwm, n + 1);
+    rc = 0;
+  }
+  atomic_flag_clear_explicit(&py_lock, memory_order_release);
+  return rc;
+}
+
+/* stop routing m's callbacks to Python; returns the number of models still registered */
+int urvm_dispatch_unregister(const mjModel* m) {
+  while (atomic_flag_test_and_set_explicit(&py_lock, memory_order_acquire)) {}
+  int n = atomic_load(&py_hwm);
+  for (int i = 0; i < n; i++) {
+    if (atomic_load(py_models + i) == m) { atomic_store(py_models + i, NULL); atomic_fetch_sub(&py_nmodel, 1); }
+  }
+  while (n > 0 && !atomic_load(py_models + n - 1)) n--;
+  atomic_store(&py_hwm, n);
+  int left = atomic_load(&py_nmodel);
+  atomic_flag_clear_explicit(&py_lock, memory_order_release);
+  return left;
+}
+
+int urvm_dispatch_registered(const mjModel* m) { return py_owned(m); }
+
+void urvm_cb_passive(const mjModel* m, mjData* d) {
+  if (!py_owned(m)) return;
+  urvm_py_passive_fn f = atomic_load(&py_passive);
+  if (!f || f(m, d)) for (int i = 0; i < m->nv; i++) d->qfrc_passive[i] = NAN;
+}
+
+static mjtNum act_callback(const mjModel* m, const mjData* d, int id, int bias) {
+  if (!py_owned(m)) return 0;   /* = no callback: act_dot of actnum-1 actuators 0, bias 0 */
+  mjtNum out = 0;
+  urvm_py_act_fn f = atomic_load(&py_act);
+  if (!f || f(m, (mjData*) d, id, bias, &out)) {
+    out = NAN;
+    int adr = m->actuator_actadr[id];
+    /* MuJoCo hands act callbacks a const mjData, but higher-order dynamics must write act_dot */
+    for (int k = 0; !bias && adr >= 0 && k < m->actuator_actnum[id]; k++) ((mjData*) d)->act_dot[adr + k] = NAN;
+  }
+  return out;
+}
+
+mjtNum urvm_cb_act_dyn(const mjModel* m, const mjData* d, int id) { return act_callback(m, d, id, 0); }
+mjtNum urvm_cb_act_bias(const mjModel* m, const mjData* d, int id) { return act_callback(m, d, id, 1); }
+
+/*------------------------------------- the parser's tables, for the tests -------------------*/
+/* the annotation fields and the Healey order this parser knows, checked against the Python schema
+ * (tests/native/test_field_tables.py); NULL past the end */
+_Static_assert(sizeof(HEALEY_ORDER) / sizeof(HEALEY_ORDER[0]) == H_N, "HEALEY_ORDER must name the H_N parameters");
+
+const char* urvm_body_field(int i) {
+  int n = (int) (sizeof(BODY_FIELDS) / sizeof(BODY_FIELDS[0])) - 1;   /* NULL-terminated */
+  return i >= 0 && i < n ? BODY_FIELDS[i] : NULL;
+}
+
+const char* urvm_body_text_field(int i) {
+  int n = (int) (sizeof(BODY_TEXT_FIELDS) / sizeof(BODY_TEXT_FIELDS[0])) - 1;
+  return i >= 0 && i < n ? BODY_TEXT_FIELDS[i] : NULL;
+}
+
+const char* urvm_healey_name(int i) { return i >= 0 && i < H_N ? HEALEY_ORDER[i] : NULL; }
+
 static const char* ATTRIBUTES[] = {"added_mass", "drag", "buoyancy", "thrusters", "gauss_points"};
+
+const char* urvm_attribute(int i) {
+  int n = (int) (sizeof(ATTRIBUTES) / sizeof(ATTRIBUTES[0]));
+  return i >= 0 && i < n ? ATTRIBUTES[i] : NULL;
+}
 
 mjPLUGIN_LIB_INIT(urvm_hydro) {
   if (mj_version() != mjVERSION_HEADER) {

@@ -1,0 +1,548 @@
+"""``URVM.from_mjcf``: the one reader of the ``urvm:`` annotations (the plant's configuration,
+``urvm_mj.plant.annotations``, is derived from the description this returns).
+
+Any MJCF kinematic tree: body offsets and orientations, hinge and slide joints with axes in any
+direction through any anchor. Names (README "Annotating your own vehicle"), in ``<custom>``:
+
+    numeric urvm:fluid:density           rho (kg/m^3), default 998
+    numeric urvm:<body>:added_mass       6 (diagonal) or 36 (full, row-major) numbers, Fossen order,
+                                         at the body frame
+    numeric urvm:<body>:displaced_mass   m_f (kg)
+    numeric urvm:<body>:buoyancy_center  3 numbers, body frame (default: the body's centre of mass)
+    numeric urvm:<body>:drag_coef        box: 3 (C_x C_y C_z); cylinder/capsule: 1
+    numeric urvm:<body>:drag_area        box only: 3 frontal areas (default: the box faces)
+    numeric urvm:<body>:rot_drag_coef    box only: 9 numbers, 3x3, row = rotation axis, column = face normal
+    numeric urvm:<body>:dry              1: this body is deliberately not annotated (no fluid forces)
+    text    urvm:<body>:drag_geom        the geom drag is computed on (default: the body's first
+                                         box/cylinder/capsule)
+    numeric urvm:thruster                Healey parameters for every thruster (HealeyParams.ORDER)
+    numeric urvm:thruster:<actuator>     per-thruster override
+
+Thrusters are the actuators with dyntype="user", actdim="2" and a site transmission; the site is
+on the vehicle and the thrust pushes along the actuator gear (in the site frame).
+Every body of the model except the world must carry added_mass and displaced_mass (or dry).
+
+The vehicle is the body below the world with a free joint (without one: welded, thesis 5.3.2).
+When several bodies qualify, it is the one carrying the thrusters or the arm; if that does not
+decide, the error names the candidates. Bodies outside the vehicle's tree must be dry and may
+move only on a free joint of their own (they are not part of the state).
+"""
+
+import os
+import re
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from ..hydro import added_mass_matrix
+from ..thrusters import HealeyParams
+from .description import URVM, BoxDrag, CylinderDrag, Hydro, Link, Thruster, Vehicle, rotation_of_quat
+
+PREFIX = "urvm:"
+NUMERIC_FIELDS = (
+    "added_mass",
+    "displaced_mass",
+    "buoyancy_center",
+    "drag_coef",
+    "drag_area",
+    "rot_drag_coef",
+    "dry",
+)
+TEXT_FIELDS = ("drag_geom",)
+BODY_FIELDS = set(NUMERIC_FIELDS)
+_PREFIX_TYPO = re.compile(r"urvm(\W|_)", re.IGNORECASE)
+_FREE, _BALL = int(mujoco.mjtJoint.mjJNT_FREE), int(mujoco.mjtJoint.mjJNT_BALL)
+_HINGE, _SLIDE = int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE)
+_DRAG_GEOMS = (
+    int(mujoco.mjtGeom.mjGEOM_BOX),
+    int(mujoco.mjtGeom.mjGEOM_CYLINDER),
+    int(mujoco.mjtGeom.mjGEOM_CAPSULE),
+)
+
+
+def shipped_thesis_mjcf():
+    """The package's ``mjcf/urvm.xml``."""
+    from ..resources import mjcf_path
+
+    return mjcf_path("urvm.xml")
+
+
+def compiled(mjcf, source=None):
+    """(MjModel, source description) from a path, an XML string, an MjSpec or an MjModel."""
+    if isinstance(mjcf, mujoco.MjModel):
+        return mjcf, source or "MjModel"
+    if isinstance(mjcf, mujoco.MjSpec):
+        spec, src = mjcf.copy(), "MjSpec"
+    elif isinstance(mjcf, (str, os.PathLike)) and not str(mjcf).lstrip().startswith("<"):
+        p = Path(mjcf)
+        if not p.is_file():
+            raise FileNotFoundError(f"MJCF file not found: {p}")
+        try:
+            spec, src = mujoco.MjSpec.from_file(str(p)), str(p)
+        except Exception as e:  # mujoco raises ValueError with the parser's message
+            raise ValueError(f"{p}: {e}") from None
+    elif isinstance(mjcf, str):
+        try:
+            spec, src = mujoco.MjSpec.from_string(mjcf), "MJCF string"
+        except Exception as e:
+            raise ValueError(f"MJCF string: {e}") from None
+    else:
+        raise ValueError(
+            f"from_mjcf needs a path, an XML string, a mujoco.MjSpec or a mujoco.MjModel, "
+            f"got {type(mjcf).__name__}"
+        )
+    src = source or src
+    try:
+        return spec.compile(), src
+    except Exception as e:
+        raise ValueError(f"{src}: MuJoCo could not compile the model: {e}") from None
+
+
+def numerics(m):
+    out = {}
+    for i in range(m.nnumeric):
+        adr, size = m.numeric_adr[i], m.numeric_size[i]
+        out[m.numeric(i).name] = np.array(m.numeric_data[adr : adr + size], dtype=float)
+    return out
+
+
+def texts(m):
+    """{name: data} of the model's <text> elements (MjModel has no m.text(i): read text_data)."""
+    out = {}
+    for i in range(m.ntext):
+        adr, size = int(m.text_adr[i]), int(m.text_size[i])
+        data = bytes(m.text_data[adr : adr + size]).split(b"\0", 1)[0].decode()
+        out[mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_TEXT, i) or ""] = data
+    return out
+
+
+def _name(m, obj, i):
+    return mujoco.mj_id2name(m, obj, i) or ""
+
+
+def thruster_actuators(m):
+    return [
+        a
+        for a in range(m.nu)
+        if m.actuator_dyntype[a] == int(mujoco.mjtDyn.mjDYN_USER)
+        and m.actuator_actnum[a] == 2
+        and m.actuator_trntype[a] == int(mujoco.mjtTrn.mjTRN_SITE)
+    ]
+
+
+class _Reader:
+    def __init__(self, m, source):
+        self.m, self.source = m, source
+        self.num, self.txt = numerics(m), texts(m)
+        self.thr = thruster_actuators(m)
+        self.body_names = [_name(m, mujoco.mjtObj.mjOBJ_BODY, b) for b in range(m.nbody)]
+        for b in range(1, m.nbody):
+            if not self.body_names[b]:
+                raise ValueError(
+                    f"{source}: body #{b} has no name; hydrodynamic annotations are keyed by body name"
+                )
+
+    # -- the annotation keys ----------------------------------------------------------------
+    def check_keys(self):
+        m, src = self.m, self.source
+        bodies = set(self.body_names[1:])
+        acts = {_name(m, mujoco.mjtObj.mjOBJ_ACTUATOR, a): a for a in range(m.nu)}
+        thr = {_name(m, mujoco.mjtObj.mjOBJ_ACTUATOR, a) for a in self.thr}
+        for kind, keys in (("numeric", self.num), ("text", self.txt)):
+            for key in keys:
+                if not key.startswith(PREFIX):
+                    # spaces around it or the bare word are typos too (D18): " urvm:arm:..." was ignored
+                    bare = key.strip()
+                    if _PREFIX_TYPO.match(bare) or bare.lower() == "urvm":
+                        raise ValueError(
+                            f"{src}: {kind} {key!r} looks like an annotation with a mistyped prefix "
+                            f"(annotations start with exactly {PREFIX!r}, lower case); rename it"
+                        )
+                    continue
+                parts = key[len(PREFIX) :].split(":")
+                if kind == "numeric" and parts == ["fluid", "density"]:
+                    continue
+                if kind == "numeric" and parts[0] == "thruster" and len(parts) <= 2:
+                    if len(parts) == 1 or parts[1] in thr:
+                        continue
+                    if parts[1] in acts:
+                        raise ValueError(
+                            f"{src}: {key!r} names actuator {parts[1]!r}, which is not a thruster "
+                            f'(thrusters: {sorted(thr)}; a thruster has dyntype="user", actdim="2" '
+                            f"and a site transmission)"
+                        )
+                if len(parts) == 2 and parts[0] in bodies:
+                    if parts[1] in (NUMERIC_FIELDS if kind == "numeric" else TEXT_FIELDS):
+                        continue
+                    other = "text" if kind == "numeric" else "numeric"
+                    if parts[1] in (TEXT_FIELDS if kind == "numeric" else NUMERIC_FIELDS):
+                        raise ValueError(f"{src}: {key!r} must be a <{other}> element, not a <{kind}>")
+                raise ValueError(
+                    f"{src}: unknown annotation {key!r} (bodies: {sorted(bodies)}, "
+                    f"body fields: {sorted(BODY_FIELDS | set(TEXT_FIELDS))})"
+                )
+
+    # -- the tree ---------------------------------------------------------------------------
+    def _joints(self, b):
+        m = self.m
+        return list(range(m.body_jntadr[b], m.body_jntadr[b] + m.body_jntnum[b])) if m.body_jntnum[b] else []
+
+    def _carries(self, root):
+        """Whether the subtree of ``root`` holds a thruster site or a hinge/slide joint."""
+        m = self.m
+        sub = {b for b in range(1, m.nbody) if self._root_of(b) == root}
+        if any(m.site_bodyid[m.actuator_trnid[a, 0]] in sub for a in self.thr):
+            return True
+        return any(m.jnt_bodyid[j] in sub and m.jnt_type[j] in (_HINGE, _SLIDE) for j in range(m.njnt))
+
+    def _root_of(self, b):
+        while self.m.body_parentid[b] != 0:
+            b = self.m.body_parentid[b]
+        return b
+
+    def vehicle(self):
+        m, src = self.m, self.source
+        roots = [b for b in range(1, m.nbody) if m.body_parentid[b] == 0]
+        if not roots:
+            raise ValueError(f"{src}: no body below the world; nothing to simulate")
+        free = [b for b in roots if [m.jnt_type[j] for j in self._joints(b)] == [_FREE]]
+        cands = free or [b for b in roots if not self._joints(b)]
+        if len(cands) > 1:
+            cands = [b for b in cands if self._carries(b)] or cands
+        if len(cands) != 1:
+            names = [self.body_names[b] for b in (cands or roots)]
+            raise ValueError(
+                f"{src}: cannot tell which body is the vehicle among {names}: the vehicle is the body "
+                f"below the world with a free joint (none: welded) that carries the thrusters or the "
+                f"arm; give exactly one such body thrusters or arm joints"
+            )
+        vb = cands[0]
+        if free and m.jnt_qposadr[self._joints(vb)[0]] != 0:
+            first = self.body_names[m.jnt_bodyid[0]]
+            raise ValueError(
+                f"{src}: the vehicle's free joint must be the model's first joint: declare body "
+                f"{self.body_names[vb]!r} before body {first!r}"
+            )
+        return vb
+
+    def tree(self, vb):
+        """Link body ids of the vehicle's tree in MuJoCo order (parents first)."""
+        m, src = self.m, self.source
+        links = [b for b in range(vb + 1, m.nbody) if self._descends(b, vb)]
+        inside = set(links) | {vb}
+        for j in range(m.njnt):
+            b, t = int(m.jnt_bodyid[j]), int(m.jnt_type[j])
+            jn = _name(m, mujoco.mjtObj.mjOBJ_JOINT, j) or f"#{j}"
+            where = f"{src}: joint {jn!r} of body {self.body_names[b]!r}"
+            if t == _BALL:
+                raise ValueError(
+                    f"{where} is a ball joint; the URVM state has hinge and slide joints only "
+                    f"(model a ball joint as three hinges)"
+                )
+            if b == vb and t != _FREE:
+                raise ValueError(
+                    f"{where}: the vehicle moves on a free joint (or none: welded), not a "
+                    f"{'hinge' if t == _HINGE else 'slide'}"
+                )
+            if b not in inside and t != _FREE:
+                raise ValueError(
+                    f"{where} is outside the vehicle's tree (rooted at {self.body_names[vb]!r}); "
+                    f"its motion would not be in the state"
+                )
+            if b in inside and b != vb and m.qpos0[m.jnt_qposadr[j]] != 0:
+                raise ValueError(
+                    f"{where}: ref must be 0 (the MJCF frames are the q = 0 configuration), "
+                    f"got {m.qpos0[m.jnt_qposadr[j]]}"
+                )
+        for b in links:
+            js = self._joints(b)
+            if len(js) != 1:
+                raise ValueError(
+                    f"{src}: body {self.body_names[b]!r} has {len(js)} joints; every link of the "
+                    f"vehicle's tree needs exactly one hinge or slide joint (fuse a rigid attachment "
+                    f"into its parent)"
+                )
+        return links
+
+    def joint_passive(self, j):
+        """Armature, damping, stiffness and springref of a link joint (MuJoCo applies them; the model
+        must too). Friction loss is a constraint, not a force law: refused."""
+        m = self.m
+        dof = int(m.jnt_dofadr[j])
+        if m.dof_frictionloss[dof] != 0:
+            jn = _name(m, mujoco.mjtObj.mjOBJ_JOINT, j) or f"#{j}"
+            raise ValueError(f"{self.source}: joint {jn!r} has frictionloss {m.dof_frictionloss[dof]}; the "
+                             f"controller's model has no dry friction: remove it (or model it as damping)")
+        return dict(armature=float(m.dof_armature[dof]), damping=float(m.dof_damping[dof]),
+                    stiffness=float(m.jnt_stiffness[j]), springref=float(m.qpos_spring[m.jnt_qposadr[j]]))
+
+    def check_vehicle_joint(self, vb):
+        m = self.m
+        for j in self._joints(vb):
+            dofs = range(m.jnt_dofadr[j], m.jnt_dofadr[j] + 6)
+            for f in ("dof_armature", "dof_damping", "dof_frictionloss"):
+                if any(getattr(m, f)[d] != 0 for d in dofs):
+                    raise ValueError(f"{self.source}: the vehicle's free joint has {f[4:]} "
+                                     f"{[float(getattr(m, f)[d]) for d in dofs]}; the vehicle's own dynamics "
+                                     f"are its inertia and the urvm: hydrodynamics: remove it")
+            if m.jnt_stiffness[j] != 0:
+                raise ValueError(f"{self.source}: the vehicle's free joint has stiffness "
+                                 f"{m.jnt_stiffness[j]}: remove it")
+
+    def _descends(self, b, root):
+        while b > 0:
+            if b == root:
+                return True
+            b = self.m.body_parentid[b]
+        return False
+
+    # -- per body ---------------------------------------------------------------------------
+    def mass_properties(self, b):
+        m = self.m
+        R = rotation_of_quat(m.body_iquat[b])
+        return dict(
+            mass=float(m.body_mass[b]), com=m.body_ipos[b].copy(), inertia=(R * m.body_inertia[b]) @ R.T
+        )
+
+    def hydro(self, b):
+        """The body's Hydro, or None when it is dry (validated; errors name body, field, value)."""
+        m, num, src = self.m, self.num, self.source
+        name = self.body_names[b]
+        where = f"{src}, body {name!r}"
+        key = f"{PREFIX}{name}:"
+        dry = num.get(key + "dry")
+        if dry is not None:
+            if dry.size != 1 or dry[0] not in (0.0, 1.0):
+                raise ValueError(f"{where}: {key}dry must be 1 (dry) or 0 (wet), got {dry.tolist()}")
+            if dry[0] == 1.0:
+                given = [
+                    f
+                    for f in NUMERIC_FIELDS + TEXT_FIELDS
+                    if f != "dry" and (key + f in num or key + f in self.txt)
+                ]
+                if given:
+                    raise ValueError(
+                        f"{where}: marked dry ({key}dry = 1) but also annotated with "
+                        f"{', '.join(key + f for f in given)}; remove one or the other"
+                    )
+                return None
+        missing = [f for f in ("added_mass", "displaced_mass") if key + f not in num]
+        if missing:
+            raise ValueError(
+                f"{where}: missing hydrodynamic annotation(s) "
+                f"{', '.join(key + f for f in missing)} "
+                f'(or mark it dry with <numeric name="{key}dry" data="1"/>)'
+            )
+        MA = added_mass_matrix(num[key + "added_mass"], f"{where}, field {key}added_mass")
+        mf = num[key + "displaced_mass"]
+        if mf.size != 1 or not np.isfinite(mf[0]) or mf[0] < 0:
+            raise ValueError(
+                f"{where}: {key}displaced_mass must be one finite number >= 0 kg, got {mf.tolist()}"
+            )
+        cb = num.get(key + "buoyancy_center", m.body_ipos[b].copy())
+        if cb.size != 3 or not np.all(np.isfinite(cb)):
+            raise ValueError(f"{where}: {key}buoyancy_center must be 3 finite numbers, got {cb.tolist()}")
+        return Hydro(added_mass=MA, displaced_mass=float(mf[0]), buoyancy_center=cb, drag=self.drag(b, where))
+
+    def _drag_geom(self, b, where):
+        m = self.m
+        name = self.body_names[b]
+        key = f"{PREFIX}{name}:drag_geom"
+        if key in self.txt:
+            gname = self.txt[key].strip()
+            gid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, gname)
+            if gid < 0 or m.geom_bodyid[gid] != b:
+                raise ValueError(f"{where}: {key} names geom {gname!r}, which is not a geom of body {name!r}")
+            if m.geom_type[gid] not in _DRAG_GEOMS:
+                raise ValueError(
+                    f"{where}: {key} names geom {gname!r}, which is not a box, cylinder or capsule"
+                )
+            return gid
+        for g in range(m.body_geomadr[b], m.body_geomadr[b] + m.body_geomnum[b]):
+            if m.geom_type[g] in _DRAG_GEOMS:
+                return g
+        raise ValueError(
+            f"{where}: body {name!r} has drag_coef but no box, cylinder or capsule geom to compute drag on"
+        )
+
+    def drag(self, b, where):
+        m, num = self.m, self.num
+        body = self.body_names[b]
+        key = f"{PREFIX}{body}:drag_coef"
+        box_only = [k for k in (f"{PREFIX}{body}:drag_area", f"{PREFIX}{body}:rot_drag_coef") if k in num]
+        if key not in num:
+            if box_only or f"{PREFIX}{body}:drag_geom" in self.txt:
+                raise ValueError(
+                    f"{where}: {box_only[0] if box_only else PREFIX + body + ':drag_geom'} "
+                    f"without {key}: give the drag coefficients too"
+                )
+            return None
+        g = self._drag_geom(b, where)
+        coef = num[key]
+        if not np.all(np.isfinite(coef)) or np.any(coef < 0):
+            raise ValueError(f"{where}: {key} must be finite and >= 0, got {coef.tolist()}")
+        R = rotation_of_quat(m.geom_quat[g])
+        if m.geom_type[g] == int(mujoco.mjtGeom.mjGEOM_BOX):
+            if np.max(np.abs(m.geom_pos[g])) > 1e-12 or np.max(np.abs(R - np.eye(3))) > 1e-12:
+                raise ValueError(
+                    f"{where}: box drag needs body {body!r}'s box geom centred on and aligned "
+                    f"with the body frame (pos {m.geom_pos[g].tolist()}, quat {m.geom_quat[g].tolist()})"
+                )
+            size = 2.0 * m.geom_size[g].copy()
+            if coef.size != 3:
+                raise ValueError(f"{where}: {key} for a box needs 3 numbers (C_x C_y C_z), got {coef.size}")
+            area = num.get(
+                f"{PREFIX}{body}:drag_area",
+                np.array([size[1] * size[2], size[0] * size[2], size[0] * size[1]]),
+            )
+            if area.size != 3 or np.any(area < 0) or not np.all(np.isfinite(area)):
+                raise ValueError(
+                    f"{where}: {PREFIX}{body}:drag_area needs 3 finite areas >= 0, got {area.tolist()}"
+                )
+            rot = num.get(f"{PREFIX}{body}:rot_drag_coef", np.zeros(9))
+            if rot.size != 9 or not np.all(np.isfinite(rot)) or np.any(rot < 0):
+                raise ValueError(
+                    f"{where}: {PREFIX}{body}:rot_drag_coef needs 9 finite numbers >= 0 (3x3), "
+                    f"got {rot.tolist()}"
+                )
+            return BoxDrag(size=size, area=area, coef=coef, rot_coef=rot.reshape(3, 3))
+        if coef.size != 1:
+            raise ValueError(f"{where}: {key} for a cylinder needs 1 number, got {coef.size}")
+        if box_only:
+            raise ValueError(f"{where}: {box_only[0]} is for box drag; body {body!r} drags as a cylinder")
+        return CylinderDrag(
+            center=m.geom_pos[g].copy(),
+            axis=R[:, 2].copy(),
+            half_length=float(m.geom_size[g][1]),
+            radius=float(m.geom_size[g][0]),
+            coef=float(coef[0]),
+        )
+
+    def thrusters(self, vb):
+        m, src = self.m, self.source
+        default = self.num.get(f"{PREFIX}thruster")
+        out = []
+        for a in self.thr:
+            name = _name(m, mujoco.mjtObj.mjOBJ_ACTUATOR, a)
+            if not name:
+                raise ValueError(
+                    f"{src}: thruster actuator #{a} has no name; thrusters are keyed by actuator name"
+                )
+            vec = self.num.get(f"{PREFIX}thruster:{name}", default)
+            if vec is None:
+                raise ValueError(
+                    f"{src}: thruster actuator {name!r} has no Healey parameters "
+                    f"({PREFIX}thruster or {PREFIX}thruster:{name})"
+                )
+            gear = m.actuator_gear[a]
+            if np.any(gear[3:] != 0) or not np.any(gear[:3] != 0):
+                raise ValueError(
+                    f"{src}: thruster {name!r} gear must be a pure force direction [gx gy gz 0 0 0], "
+                    f"got {gear.tolist()}"
+                )
+            if abs(np.linalg.norm(gear[:3]) - 1.0) > 1e-9:
+                raise ValueError(
+                    f"{src}: thruster {name!r} gear {gear[:3].tolist()} has length "
+                    f"{np.linalg.norm(gear[:3]):.6g}; MuJoCo scales the thrust by it: give a unit direction"
+                )
+            site = int(m.actuator_trnid[a, 0])
+            if m.site_bodyid[site] != vb:
+                raise ValueError(
+                    f"{src}: thruster {name!r} sits on body {self.body_names[m.site_bodyid[site]]!r}; "
+                    f"thrusters must be on the vehicle {self.body_names[vb]!r}"
+                )
+            direction = rotation_of_quat(m.site_quat[site]) @ gear[:3]
+            out.append(
+                Thruster(
+                    name=name,
+                    position=m.site_pos[site] - m.body_ipos[vb],
+                    direction=direction,
+                    params=HealeyParams.from_vector(vec, f"{src}, thruster {name!r}"),
+                )
+            )
+        return tuple(out)
+
+    def density(self):
+        rho = self.num.get(f"{PREFIX}fluid:density", np.array([998.0]))
+        if rho.size != 1 or not np.isfinite(rho[0]) or rho[0] < 0:
+            raise ValueError(
+                f"{self.source}: {PREFIX}fluid:density must be one finite number >= 0, got {rho.tolist()}"
+            )
+        return float(rho[0])
+
+    def gravity(self):
+        g = self.m.opt.gravity
+        if g[0] != 0 or g[1] != 0:
+            raise ValueError(
+                f"{self.source}: gravity must be along the world z axis (z down: 0 0 9.81), got {g.tolist()}"
+            )
+        return float(g[2])
+
+
+def read_mjcf(mjcf, source=None) -> URVM:
+    """The URVM of an annotated MJCF (path, XML string, MjSpec or compiled MjModel). Errors name
+    the file, body, field and value."""
+    m, src = compiled(mjcf, source)
+    r = _Reader(m, src)
+    r.check_keys()
+    density, gravity = r.density(), r.gravity()
+    vb = r.vehicle()
+    link_ids = r.tree(vb)
+    r.check_vehicle_joint(vb)
+    index = {vb: 0, **{b: k for k, b in enumerate(link_ids, start=1)}}
+    hydro = {b: r.hydro(b) for b in range(1, m.nbody)}  # every body is annotated (or dry)
+    for b, h in hydro.items():
+        if b not in index and h is not None:
+            raise ValueError(
+                f"{src}, body {r.body_names[b]!r}: hydrodynamic annotations on a body outside the "
+                f"vehicle's tree (rooted at {r.body_names[vb]!r}); mark it dry"
+            )
+    ee, ee_body = None, -1
+    site = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, "end_effector")
+    if site >= 0:
+        b = int(m.site_bodyid[site])
+        if b not in index:
+            raise ValueError(
+                f"{src}: site 'end_effector' is on body {r.body_names[b]!r}, outside the vehicle's tree"
+            )
+        ee, ee_body = m.site_pos[site].copy(), index[b]
+    name = bytes(m.names).split(b"\0", 1)[0].decode()  # the model name comes first
+    try:
+        vehicle = Vehicle(name=r.body_names[vb], hydro=hydro[vb], **r.mass_properties(vb))
+        links = []
+        for b in link_ids:
+            j = r._joints(b)[0]
+            links.append(
+                Link(
+                    name=r.body_names[b],
+                    joint="revolute" if m.jnt_type[j] == _HINGE else "prismatic",
+                    parent=index[int(m.body_parentid[b])],
+                    pos=m.body_pos[b].copy(),
+                    quat=m.body_quat[b].copy(),
+                    axis=m.jnt_axis[j].copy(),
+                    anchor=m.jnt_pos[j].copy(),
+                    joint_name=_name(m, mujoco.mjtObj.mjOBJ_JOINT, j) or None,
+                    hydro=hydro[b],
+                    **r.joint_passive(j),
+                    **r.mass_properties(b),
+                )
+            )
+        return URVM(
+            vehicle=vehicle,
+            links=tuple(links),
+            thrusters=r.thrusters(vb),
+            end_effector=ee,
+            end_effector_body=ee_body,
+            density=density,
+            gravity=gravity,
+            name=name if _valid_name(name) else "urvm",
+        )
+    except ValueError as e:
+        if str(e).startswith(src):
+            raise
+        raise ValueError(f"{src}: {e}") from None
+
+
+def _valid_name(name):
+    return bool(name) and not any(c in name for c in ':"<>& \t\n')
