@@ -24,7 +24,8 @@ class BuildPlugin(build_ext):
 
     def build_extension(self, ext):
         mj = _mujoco_dir()
-        libs = sorted(glob.glob(os.path.join(mj, "libmujoco.so*")) + glob.glob(os.path.join(mj, "libmujoco*.dylib")))
+        libs = sorted(glob.glob(os.path.join(mj, "libmujoco.so*"))
+                      + glob.glob(os.path.join(mj, "libmujoco*.dylib")))
         if not libs:
             raise RuntimeError(f"no libmujoco shared library in the mujoco wheel at {mj}")
         ext.include_dirs = [os.path.join(mj, "include")]

@@ -35,7 +35,7 @@ DOORS = {   # node -> the nodes it may import
     "thrusters": FOUNDATION | {"hydro"},
     "model": LAWS,
     "control": LAWS | {"model", "native"},   # native: the compiled controller in the plugin's library
-    "native": LAWS | {"model"},
+    "native": LAWS,
     "plant": LAWS | {"native", "model"},
     "batch": FOUNDATION | {"plant", "native"},
     "records": FOUNDATION,

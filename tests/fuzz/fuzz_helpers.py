@@ -95,6 +95,17 @@ def finite(*arrays):
         assert np.all(np.isfinite(a)), f"non-finite result: {a.tolist()}"
 
 
+def absurd(x):
+    """Finite but physically absurd: an entry of at least 1e6 in magnitude (the smallest of HUGE:
+    1e6 m/s, rad/s, V). Such an input may legitimately end in a divergence or an unreachable command,
+    reported as such; a moderate one may not."""
+    try:
+        a = np.asarray(x, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        return False
+    return a.size > 0 and bool(np.all(np.isfinite(a))) and float(np.max(np.abs(a))) >= min(HUGE)
+
+
 def state_vector(s):
     return np.concatenate((np.atleast_1d(s.t), s.eta, s.nu, s.q, s.qd, s.omega, s.ua))
 

@@ -166,9 +166,17 @@ def must_refuse(mut):
     if kind == "drop":
         return key in REQUIRED
     if kind == "value":
-        if key == "urvm:fluid:density" and not arg[0] > 0:
+        if key == "urvm:fluid:density" and not arg[0] >= 0:
+            # documented ">= 0" by both readers (mjcf_read and the C plugin): rho = 0 is the fluid-free
+            # limit (no drag, no propeller loads) and steps finitely, so it may be accepted
             return True
-        return not all(math.isfinite(v) for v in arg) or (key.split(":")[-1] in NONNEG and min(arg) < 0)
+        if not all(math.isfinite(v) for v in arg):
+            return True
+        if key.endswith(":added_mass"):
+            # a PSD matrix up to rounding, as hydro.added_mass_matrix documents: its smallest
+            # eigenvalue (here the smallest diagonal entry) may be -1e-9 max(1, largest)
+            return min(arg) < -1e-9 * max(1.0, max(arg))
+        return key.split(":")[-1] in NONNEG and min(arg) < 0
     if kind == "drag_geom":
         return arg != "rod"
     return arg != [0.0]   # dry: 1 on an annotated body, or not 0/1

@@ -7,12 +7,12 @@ import math
 
 import numpy as np
 import pytest
-from fuzz_helpers import HUGE, SPECIAL, Quiet, assert_names, finite, vectors
+from fuzz_helpers import HUGE, SPECIAL, Quiet, absurd, assert_names, finite, vectors
 from hypothesis import given
 from hypothesis import strategies as st
 
 from urvm_mj import Plant, env
-from urvm_mj.control import Measurement, StationKeeper
+from urvm_mj.control import Measurement, StationKeeper, ThrustUnreachable
 from urvm_mj.model import URVM
 
 pytestmark = pytest.mark.fuzz
@@ -82,6 +82,11 @@ def test_station_keeper_measurements(desc, layout, field, data, capfd):
         try:
             m = Measurement(**values)
             v = keeper(m)
+        except ThrustUnreachable as e:
+            # without a thrust_limit the thesis' controller refuses a thrust no propeller gives (its
+            # thruster and the thrust named): legal for an absurd measurement (a 1e6 rad/s yaw rate) only
+            assert absurd(values[field]), f"{field}={values[field]!r}: {e}"
+            return
         except (ValueError, TypeError) as e:
             assert_names(e, field)
             return

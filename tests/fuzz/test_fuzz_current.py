@@ -15,6 +15,7 @@ from fuzz_helpers import (
     SPECIAL,
     Quiet,
     UserError,
+    absurd,
     assert_names,
     finite,
     is_user_error,
@@ -207,11 +208,11 @@ def test_builtin_currents(backend, shape, v, start, ramp, duration, capfd):
             assert ok, f"{shape}({name}={x!r}) accepted"
         # a legal but physically absurd current (1e6 m/s and beyond: the HUGE entries) may make the
         # plant diverge, reported as such at a finite state; a moderate one (|v| <= 2 m/s) may not
-        absurd = max(map(abs, c.velocity)) >= min(HUGE)
+        huge = absurd(c.velocity)
         try:
             p = Plant(backend=backend, current=c)
         except SimulationDiverged as e:   # no finite dynamics at t = 0
-            assert absurd, f"{c!r}: diverged at construction: {e}"
+            assert huge, f"{c!r}: diverged at construction: {e}"
             return
         t_end = 0.0
         for t0 in (0.0, max(c.start if hasattr(c, "start") else 0.0, 0.0) - 0.001):
@@ -220,7 +221,7 @@ def test_builtin_currents(backend, shape, v, start, ramp, duration, capfd):
                 try:
                     finite(state_vector(p.step(voltage=[1.0] * 4, n=STEPS)))
                 except SimulationDiverged as e:
-                    if not absurd:
+                    if not huge:
                         raise AssertionError(f"{c!r}: diverged: {e}") from e
                     finite(state_vector(p.state), state_vector(e.last_state))
                     return

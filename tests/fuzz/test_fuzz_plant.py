@@ -12,6 +12,7 @@ from fuzz_helpers import (
     HUGE,
     SPECIAL,
     Quiet,
+    absurd,
     assert_names,
     finite,
     finite_floats,
@@ -180,8 +181,7 @@ def test_set_state_inputs(plants, backend, field, data, capfd):
         except SimulationDiverged as e:
             # a finite but absurd state (1e300 rad/s) may have no finite dynamics: refused as a
             # divergence at the kept state, naming the field; a moderate one must work
-            assert max(np.abs(np.asarray(x, dtype=float).reshape(-1)), default=0.0) >= min(HUGE), \
-                f"set_state({field}={x!r}): {e}"
+            assert absurd(x), f"set_state({field}={x!r}): {e}"
             assert_names(e, field)
             assert np.array_equal(state_vector(p.state), before), "a refused set_state changed the state"
             assert np.array_equal(state_vector(e.last_state), before), "last_state is not the kept state"

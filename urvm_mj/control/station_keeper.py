@@ -9,6 +9,8 @@ with nu_d = 0 (station keeping: the desired pose is the pose at the first call u
 f_hat_j is the body-frame acceleration nu_dot_j the model predicts at zero control (eq 6.9) from
 the measured state, the commanded joint torques and the current if known (Measurement).
 """
+import math
+
 import numpy as np
 
 from ..checks import scalar, vector
@@ -143,6 +145,8 @@ class StationKeeper:
         if inertia not in ("gains", "model"):
             raise ValueError(f"StationKeeper: inertia must be 'gains' or 'model', got {inertia!r}")
         self.inertia = inertia
+        if voltage_limit is not None:   # named here: the thruster controller would compare a str with 0
+            voltage_limit = scalar(voltage_limit, "StationKeeper: voltage_limit (V)", positive=True)
         self.driver = ThrusterDriver(layout if layout is not None else desc, allocation=allocation,
                                      voltage_limit=voltage_limit, thrust_limit=thrust_limit, k_fb=k_fb,
                                      period=period, discrete_gain=discrete_gain)
@@ -161,9 +165,19 @@ class StationKeeper:
             self._native.reset()
 
     def __call__(self, m):
-        if self._native is not None:
-            return self._native(self, m)
-        return self._python_call(m)
+        # a Measurement does not know the thruster count; both backends would fail in their own words
+        if np.shape(m.omega) != (len(self.driver.names),):
+            raise ValueError(f"StationKeeper: Measurement.omega must have {len(self.driver.names)} entries "
+                             f"(thrusters {list(self.driver.names)}), got {np.asarray(m.omega).tolist()}")
+        try:
+            v = self._native(self, m) if self._native is not None else self._python_call(m)
+        except ValueError as e:
+            _refuse_absurd(m, e)
+            raise
+        if not all(map(math.isfinite, v.tolist())):   # no silent inf: name the measurement that caused it
+            _refuse_absurd(m, None)
+            raise ValueError(f"StationKeeper: non-finite voltages {v.tolist()} at t = {m.t} s")
+        return v
 
     def _python_call(self, m):
         if self._t0 is None:
@@ -199,6 +213,18 @@ class StationKeeper:
                      "ua_est": d["ua_est"],
                      "omega_d": d["omega_d"], "voltage": volts}
         return volts
+
+
+def _refuse_absurd(m, cause):
+    """After a failed update: if a measured value is beyond STATE_BOUND (a state the plant reports as
+    diverged, e.g. a 1e300 rad/s joint rate) raise a ValueError naming it, the failure as its cause.
+    Checked only on failure, so that the update stays as fast as it was."""
+    from ..plant.plant import STATE_BOUND
+    for name in ("eta", "nu", "q", "qd", "tau", "omega"):
+        x = np.asarray(getattr(m, name), dtype=float)
+        if x.size and float(np.max(np.abs(x))) > STATE_BOUND:
+            raise ValueError(f"StationKeeper: Measurement.{name} = {x.tolist()} is beyond "
+                             f"{STATE_BOUND:g} (a diverged state); no control is computed from it") from cause
 
 
 def _select_backend(keeper, backend):

@@ -22,6 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..checks import scalar
 from ..thrusters import propeller_loads
 
 OMEGA_MAX = 1000.0   # rad/s: the bracket of g1^-1; ~600 N of thrust with the Appendix E propeller
@@ -127,9 +128,9 @@ class ThrustController:
             raise ValueError(f"ThrustController: k_fb must be < 0 (eq 6.44), got {self.k_fb}")
         if not (self.period is None or self.period > 0):
             raise ValueError(f"ThrustController: period must be > 0 s or None, got {self.period}")
-        if self.voltage_limit is not None and not self.voltage_limit > 0:
-            raise ValueError(f"ThrustController: voltage_limit must be > 0 V or None, "
-                             f"got {self.voltage_limit}")
+        if self.voltage_limit is not None:
+            self.voltage_limit = scalar(self.voltage_limit, "ThrustController: voltage_limit (V, or None)",
+                                        positive=True)
         self._groups = _groups(self.params)
         dt = self.period if self.discrete_gain else None
         self._gain = np.array([zoh_feedback_gain(p, self.k_fb, dt) for p in self.params])

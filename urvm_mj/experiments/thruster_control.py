@@ -84,20 +84,15 @@ def figures(result, folder, plt):
     c = result.case("control")
     k = result.info.get("thruster", 0)
     t = c["t"]
-    fig, ax = plt.subplots(figsize=(7, 4))
-    ax.plot(t, c["thrust"][:, k], label="delivered")
-    ax.plot(t, c["thrust_cmd"][:, k], "--", label="commanded")
-    ax.set_xlabel("t (s)"); ax.set_ylabel("thrust (N)"); ax.legend(); ax.set_title("Fig 6.7 thrust history")
-    fig.tight_layout(); fig.savefig(folder / "fig6_7_thrust.png", dpi=110); plt.close(fig)
-    fig, ax = plt.subplots(figsize=(7, 4))
-    ax.plot(t, c["omega"][:, k], label="Omega")
-    ax.plot(t, c["omega_d"][:, k], "--", label="Omega_d")
-    ax.set_xlabel("t (s)"); ax.set_ylabel("rad/s"); ax.legend()
-    ax.set_title("Fig 6.8 controlled propeller rate")
-    fig.tight_layout(); fig.savefig(folder / "fig6_8_omega.png", dpi=110); plt.close(fig)
-    fig, ax = plt.subplots(figsize=(7, 4))
-    ax.plot(t, c["ua"][:, k], label="u_a (plant)")
-    ax.plot(t, c["ua_est"][:, k], "--", label="u_a^e (observer)")
-    ax.set_xlabel("t (s)"); ax.set_ylabel("m/s"); ax.legend()
-    ax.set_title("Fig 6.9 axial inflow and its estimate")
-    fig.tight_layout(); fig.savefig(folder / "fig6_9_ua.png", dpi=110); plt.close(fig)
+    panels = (("fig6_7_thrust", "Fig 6.7 thrust history", "thrust (N)",
+               ("thrust", "delivered"), ("thrust_cmd", "commanded")),
+              ("fig6_8_omega", "Fig 6.8 controlled propeller rate", "rad/s",
+               ("omega", "Omega"), ("omega_d", "Omega_d")),
+              ("fig6_9_ua", "Fig 6.9 axial inflow and its estimate", "m/s",
+               ("ua", "u_a (plant)"), ("ua_est", "u_a^e (observer)")))
+    for name, title, unit, (key, label), (ref, ref_label) in panels:
+        fig, ax = plt.subplots(figsize=(7, 4))
+        ax.plot(t, c[key][:, k], label=label)
+        ax.plot(t, c[ref][:, k], "--", label=ref_label)
+        ax.set_xlabel("t (s)"); ax.set_ylabel(unit); ax.legend(); ax.set_title(title)
+        fig.tight_layout(); fig.savefig(folder / f"{name}.png", dpi=110); plt.close(fig)

@@ -131,6 +131,15 @@ def thruster_actuators(m):
     ]
 
 
+
+def descends(m, b, root):
+    """Whether body ``b`` of the compiled model is ``root`` or below it in the kinematic tree."""
+    while b > 0:
+        if b == root:
+            return True
+        b = m.body_parentid[b]
+    return False
+
 class _Reader:
     def __init__(self, m, source):
         self.m, self.source = m, source
@@ -291,11 +300,7 @@ class _Reader:
                                  f"{m.jnt_stiffness[j]}: remove it")
 
     def _descends(self, b, root):
-        while b > 0:
-            if b == root:
-                return True
-            b = self.m.body_parentid[b]
-        return False
+        return descends(self.m, b, root)
 
     # -- per body ---------------------------------------------------------------------------
     def mass_properties(self, b):

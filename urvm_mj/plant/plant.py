@@ -24,6 +24,7 @@ import numpy as np
 from .. import checks, native
 from ..hydro import as_current, coriolis_wrench
 from ..hydro.current import checked
+from ..model.mjcf_read import descends
 from ..spatial3 import skew
 from ..state import State, euler_to_quat, free_joint_to_fossen, quat_to_rotation
 from ..thrusters import thruster_map
@@ -39,6 +40,9 @@ INTEGRATORS = {"rk4": mujoco.mjtIntegrator.mjINT_RK4, "euler": mujoco.mjtIntegra
 # as urvm_step_n's URVM_STATE_BOUND in the native plugin)
 STATE_BOUND = 1e10
 FULL_STATE = mujoco.mjtState.mjSTATE_INTEGRATION
+# the longest time step a Plant takes (s): 1e300 is "positive", but no integrator steps this model
+# that far in one go (already at 1 s the first steps diverge)
+MAX_TIMESTEP = 1.0
 
 
 class SimulationDiverged(RuntimeError):
@@ -89,7 +93,7 @@ _UNSTABLE = (_W.mjWARN_BADQPOS, _W.mjWARN_BADQVEL, _W.mjWARN_BADQACC, _W.mjWARN_
 # the warnings whose count rising during a forward or a step marks it as diverged: a compiled model's
 # mass matrix is positive definite at every finite configuration (the compiler refuses massless
 # moving bodies), so MuJoCo finds it singular only at a state already blowing up
-_DIVERGING = (_W.mjWARN_BADQACC, _W.mjWARN_INERTIA)
+_DIVERGING = (int(_W.mjWARN_BADQACC), int(_W.mjWARN_INERTIA))
 
 
 def quiet_divergence_warnings(d):
@@ -102,7 +106,8 @@ def quiet_divergence_warnings(d):
 
 
 def _diverging_count(d):
-    return d.warning[_DIVERGING[0]].number + d.warning[_DIVERGING[1]].number
+    n = d.warning.number.tolist()   # all the counters at once: a third of the cost of two d.warning[w]
+    return n[_DIVERGING[0]] + n[_DIVERGING[1]]
 
 
 def _within_bound(v, name):
@@ -142,6 +147,9 @@ class Plant:
         if not isinstance(integrator, str) or integrator not in INTEGRATORS:
             raise ValueError(f"integrator must be one of {sorted(INTEGRATORS)}, got {integrator!r}")
         timestep = checks.scalar(timestep, "timestep (s)", positive=True)
+        if timestep > MAX_TIMESTEP:
+            raise ValueError(f"timestep (s) must be <= {MAX_TIMESTEP:g} s, got {timestep!r} (the thruster "
+                             f"dynamics act within milliseconds; the thesis' runs use 1 ms)")
         spec, source = load_spec(mjcf)
         if fixed_base:
             weld_vehicle(spec, source)
@@ -186,7 +194,7 @@ class Plant:
         self.joint_names = tuple(m.joint(j).name for j in h.arm_joint_ids)
         self.thruster_names = tuple(t.name for t in h.thrusters)
         self._inputs = (np.zeros(self.n_joints), np.zeros(self.n_thrusters), np.zeros(6))
-        self._arm_bodies = tuple(b for b in range(m.nbody) if self._descends(b, h.vehicle_body_id)
+        self._arm_bodies = tuple(b for b in range(m.nbody) if descends(m, b, h.vehicle_body_id)
                                  and b != h.vehicle_body_id)
         self._hydro_of = {bh.body_id: bh for bh in h.bodies}
         self._rigid = {b: rigid_inertia(m, b) for b in range(1, m.nbody)}
@@ -250,12 +258,6 @@ class Plant:
         return new
 
     # -- description ------------------------------------------------------------------------
-    def _descends(self, b, root):
-        while b > 0:
-            if b == root:
-                return True
-            b = self.model.body_parentid[b]
-        return False
 
     @property
     def n_joints(self):
@@ -270,25 +272,15 @@ class Plant:
         """True when the vehicle has a free joint (False for ``fixed_base``)."""
         return self._free
 
-    @property
-    def qpos_adr(self):
-        """Addresses of the arm joints in ``data.qpos`` (state order q1..qn); a copy."""
-        return self._q_adr.copy()
-
-    @property
-    def dof_adr(self):
-        """Addresses of the arm joints in ``data.qvel`` / ``qfrc_*`` (state order); a copy."""
-        return self._v_adr.copy()
-
-    @property
-    def thruster_actuator_ids(self):
-        """MuJoCo actuator ids of the thrusters (``data.ctrl`` index of each voltage); a copy."""
-        return self._thr_act.copy()
-
-    @property
-    def thruster_act_adr(self):
-        """``data.act`` address of each thruster's [Omega, u_a] pair; a copy."""
-        return self._thr_adr.copy()
+    # Where the state lives in MjData, for code that steps the model itself (batch, env). Copies.
+    qpos_adr = property(lambda self: self._q_adr.copy(),
+                        doc="Addresses of the arm joints in ``data.qpos`` (state order q1..qn).")
+    dof_adr = property(lambda self: self._v_adr.copy(),
+                       doc="Addresses of the arm joints in ``data.qvel`` / ``qfrc_*`` (state order).")
+    thruster_actuator_ids = property(lambda self: self._thr_act.copy(),
+                                     doc="Actuator ids of the thrusters (``data.ctrl`` of each voltage).")
+    thruster_act_adr = property(lambda self: self._thr_adr.copy(),
+                                doc="``data.act`` address of each thruster's [Omega, u_a] pair.")
 
     @property
     def timestep(self):
