@@ -11,11 +11,11 @@ import tempfile
 from pathlib import Path
 
 import rerun.blueprint as rrb
-from urvm_mj.viz.recording import case_loggers
-from urvm_mj.viz.screenshot import screenshots
 
 from urvm_mj import viz
 from urvm_mj.experiments.registry import get
+from urvm_mj.viz.recording import case_loggers
+from urvm_mj.viz.screenshot import screenshots
 
 HERE = Path(__file__).resolve().parent
 PANELS = ("Fig 6.13 vehicle pose error, body frame", "Fig 6.14 s and boundary layers +-Phi: y",
