@@ -9,6 +9,7 @@ install (``pip install -e .``) the installed package *is* the checkout and nothi
 (``CI`` set) a missing native build fails the run instead of skipping its tests.
 """
 import importlib.util
+import os
 import sys
 from pathlib import Path
 
@@ -46,6 +47,10 @@ def _test_the_installed_package():
         raise pytest.UsageError(f"urvm_mj was imported from the checkout {CHECKOUT} before the test "
                                 f"configuration could select the installed one at {origin.parent}")
     sys.path[:] = others
+    # Subprocesses the tests start (``python -c ...``, ``python -m urvm_mj.cli``) would put the
+    # working directory - this checkout - first on their sys.path in the same way; Python >= 3.11
+    # leaves it off with PYTHONSAFEPATH, so they test the installed package too.
+    os.environ["PYTHONSAFEPATH"] = "1"
 
 
 _test_the_installed_package()

@@ -234,12 +234,12 @@ def _plant_list(plants):
 def _check_finite(p, init, res):
     """SimulationDiverged at the first case and step that left the finite, bounded state space, as
     Plant.step would have raised (D9): the same bound (STATE_BOUND), the last sane state of that case."""
-    from .plant.plant import STATE_BOUND, SimulationDiverged
+    from .plant.plant import SimulationDiverged
     m = p.model
     off = _offsets(m)
     raw = res.raw
     sl = raw[..., off["qpos"]:off["act"] + m.na]
-    bad = ~np.all(np.abs(sl) <= STATE_BOUND, axis=-1)
+    bad = ~np.all(np.abs(sl) <= checks.STATE_BOUND, axis=-1)
     if not bad.any():
         return
     first = np.where(bad.any(axis=1), bad.argmax(axis=1), raw.shape[1])
@@ -253,7 +253,7 @@ def _check_finite(p, init, res):
         last = _unpack_state(p, init[k])
         t_bad = float(init[k][0] + m.opt.timestep)
     raise SimulationDiverged(t_bad, last, f"run_batch case {k} of {raw.shape[0]}, step {j + 1}: non-finite "
-                             f"state or |qpos|, |qvel| or |act| > {STATE_BOUND:g}")
+                             f"state or |qpos|, |qvel| or |act| > {checks.STATE_BOUND:g}")
 
 
 def _unpack_state(p, row):

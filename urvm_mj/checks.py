@@ -6,6 +6,11 @@ import numbers
 
 import numpy as np
 
+# Beyond this magnitude a state, or a control MuJoCo integrates, counts as diverged (m, rad, m/s,
+# rad/s, V): MuJoCo itself treats |ctrl| > 1e10 as unstable. The native plugin's C step loop uses
+# the same number (URVM_STATE_BOUND, checked against this one by the tests).
+STATE_BOUND = 1e10
+
 
 def vector(x, n, name, *, positive=False, nonneg=False, default_zero=True):
     """``x`` as a float array of exactly ``n`` entries (any shape with n elements), finite.

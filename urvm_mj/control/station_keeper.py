@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 
-from ..checks import scalar, vector
+from ..checks import STATE_BOUND, scalar, vector
 from ..spatial3 import cross
 from ..state import euler_to_rotation
 from .allocation import allocator
@@ -219,7 +219,6 @@ def _refuse_absurd(m, cause):
     """After a failed update: if a measured value is beyond STATE_BOUND (a state the plant reports as
     diverged, e.g. a 1e300 rad/s joint rate) raise a ValueError naming it, the failure as its cause.
     Checked only on failure, so that the update stays as fast as it was."""
-    from ..plant.plant import STATE_BOUND
     for name in ("eta", "nu", "q", "qd", "tau", "omega"):
         x = np.asarray(getattr(m, name), dtype=float)
         if x.size and float(np.max(np.abs(x))) > STATE_BOUND:

@@ -36,9 +36,7 @@ INTEGRATORS = {"rk4": mujoco.mjtIntegrator.mjINT_RK4, "euler": mujoco.mjtIntegra
                "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST}
 
 
-# a qpos / qvel / act entry beyond this magnitude is a divergence, finite or not (the same bound
-# as urvm_step_n's URVM_STATE_BOUND in the native plugin)
-STATE_BOUND = 1e10
+STATE_BOUND = checks.STATE_BOUND   # a qpos / qvel / act entry beyond it is a divergence
 FULL_STATE = mujoco.mjtState.mjSTATE_INTEGRATION
 # the longest time step a Plant takes (s): 1e300 is "positive", but no integrator steps this model
 # that far in one go (already at 1 s the first steps diverge)
