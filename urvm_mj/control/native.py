@@ -74,38 +74,27 @@ def library():
                                 f"{lib.urvm_ctl_model_record()}, this module expects {ABI} / {M_REC}: "
                                 f"rebuild urvm-mj")
     P, I, D = ctypes.c_void_p, ctypes.c_int, ctypes.c_double
-    lib.urvm_ctl_new.restype = P
-    lib.urvm_ctl_new.argtypes = (P, I, P, I)
-    lib.urvm_ctl_free.restype = None
-    lib.urvm_ctl_free.argtypes = (P,)
-    lib.urvm_ctl_reset.restype = None
-    lib.urvm_ctl_reset.argtypes = (P,)
-    lib.urvm_ctl_call.restype = I
-    lib.urvm_ctl_call.argtypes = (P, P, P, P)
-    lib.urvm_ctl_diag.restype = P
-    lib.urvm_ctl_diag.argtypes = (P,)
-    lib.urvm_ctl_bind_target.restype = None
-    lib.urvm_ctl_bind_target.argtypes = (P, P)
-    lib.urvm_ctl_set_has_target.restype = None
-    lib.urvm_ctl_set_has_target.argtypes = (P, I)
-    lib.urvm_ctl_diag_size.restype = I
-    lib.urvm_ctl_diag_size.argtypes = (P,)
-    lib.urvm_ctl_error_index.restype = I
-    lib.urvm_ctl_error_index.argtypes = (P,)
-    lib.urvm_ctl_get_state.restype = None
-    lib.urvm_ctl_get_state.argtypes = (P, P)
-    lib.urvm_ctl_set_state.restype = None
-    lib.urvm_ctl_set_state.argtypes = (P, P)
-    lib.urvm_ctl_state_size.restype = I
-    lib.urvm_ctl_state_size.argtypes = (P,)
-    lib.urvm_ctl_aba.restype = I
-    lib.urvm_ctl_aba.argtypes = (P, I, P, P)
-    lib.urvm_ctl_rnea.restype = I
-    lib.urvm_ctl_rnea.argtypes = (P, I, P, I, P)
-    lib.urvm_ctl_loads.restype = None
-    lib.urvm_ctl_loads.argtypes = (P, D, I, P, P, P, P)
-    lib.urvm_ctl_bench.restype = I
-    lib.urvm_ctl_bench.argtypes = (P, P, I, I, P)
+    signatures = {   # urvm_ctl_<name>: (restype, argtypes), as declared in urvm_control.c
+        "new": (P, (P, I, P, I)),
+        "free": (None, (P,)),
+        "reset": (None, (P,)),
+        "call": (I, (P, P, P, P)),
+        "diag": (P, (P,)),
+        "bind_target": (None, (P, P)),
+        "set_has_target": (None, (P, I)),
+        "diag_size": (I, (P,)),
+        "error_index": (I, (P,)),
+        "get_state": (None, (P, P)),
+        "set_state": (None, (P, P)),
+        "state_size": (I, (P,)),
+        "aba": (I, (P, I, P, P)),
+        "rnea": (I, (P, I, P, I, P)),
+        "loads": (None, (P, D, I, P, P, P, P)),
+        "bench": (I, (P, P, I, I, P)),
+    }
+    for name, (res, args) in signatures.items():
+        fn = getattr(lib, "urvm_ctl_" + name)
+        fn.restype, fn.argtypes = res, args
     _lib_state["lib"] = lib
     return lib
 
