@@ -4,4 +4,15 @@ from .plant import Plant, SimulationDiverged
 from .state import State
 
 __all__ = ["Plant", "State", "SimulationDiverged", "URVM", "ArticulatedBodyModel"]
-__version__ = "0.1.0"
+
+
+def _version():
+    """The installed distribution's version: pyproject.toml is its one source."""
+    from importlib.metadata import PackageNotFoundError, version
+    try:
+        return version("urvm-mj")
+    except PackageNotFoundError:   # imported from a checkout that was never installed
+        return "unknown (not installed)"
+
+
+__version__ = _version()

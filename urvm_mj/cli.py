@@ -40,7 +40,9 @@ def _bench_parser(sub):
 
 
 def main(argv=None):
+    from . import __version__
     ap = argparse.ArgumentParser(prog="urvm-mj", description=__doc__)
+    ap.add_argument("--version", action="version", version=f"urvm-mj {__version__}")
     sub = ap.add_subparsers(dest="cmd", metavar="COMMAND", required=True)
     _experiment_parser(sub)
     _bench_parser(sub)

@@ -71,3 +71,11 @@ def test_cli_refuses_existing_output(tmp_path, capsys):
     assert main(["experiment", "fixed-base", "--out", str(tmp_path), "--quiet", "--rerun", "none"]) == 2
     assert "--overwrite" in capsys.readouterr().err
     assert (tmp_path / "fixed-base" / "keep.txt").read_text() == "mine"
+
+
+def test_cli_version_is_the_installed_distribution(capsys):
+    from importlib.metadata import version
+    with pytest.raises(SystemExit) as e:
+        main(["--version"])
+    assert e.value.code == 0
+    assert capsys.readouterr().out.strip() == f"urvm-mj {version('urvm-mj')}"
