@@ -68,30 +68,47 @@ def shipped_thesis_mjcf():
     return mjcf_path("urvm.xml")
 
 
-def compiled(mjcf, source=None):
-    """(MjModel, source description) from a path, an XML string, an MjSpec or an MjModel."""
-    if isinstance(mjcf, mujoco.MjModel):
-        return mjcf, source or "MjModel"
+def load_spec(mjcf=None):
+    """(MjSpec, source description) from None (the shipped thesis model), a path, an XML string
+    (``str``, or ``bytes`` in UTF-8, a byte-order mark allowed) or an MjSpec (copied)."""
+    if mjcf is None:
+        mjcf = shipped_thesis_mjcf()
     if isinstance(mjcf, mujoco.MjSpec):
-        spec, src = mjcf.copy(), "MjSpec"
-    elif isinstance(mjcf, (str, os.PathLike)) and not str(mjcf).lstrip().startswith("<"):
+        return mjcf.copy(), "MjSpec"
+    if isinstance(mjcf, (bytes, bytearray)):
+        try:
+            mjcf = bytes(mjcf).decode("utf-8-sig")
+        except UnicodeDecodeError as e:
+            raise ValueError(f"MJCF given as bytes must be UTF-8 XML: {e}") from None
+    if not isinstance(mjcf, (str, os.PathLike)):
+        raise ValueError(f"mjcf must be a path, an XML string or a mujoco.MjSpec, got {type(mjcf).__name__}")
+    if isinstance(mjcf, str):
+        mjcf = mjcf.lstrip("\ufeff")
+    if isinstance(mjcf, os.PathLike) or not mjcf.lstrip().startswith("<"):
         p = Path(mjcf)
         if not p.is_file():
             raise FileNotFoundError(f"MJCF file not found: {p}")
         try:
-            spec, src = mujoco.MjSpec.from_file(str(p)), str(p)
+            return mujoco.MjSpec.from_file(str(p)), str(p)
         except Exception as e:  # mujoco raises ValueError with the parser's message
             raise ValueError(f"{p}: {e}") from None
-    elif isinstance(mjcf, str):
-        try:
-            spec, src = mujoco.MjSpec.from_string(mjcf), "MJCF string"
-        except Exception as e:
-            raise ValueError(f"MJCF string: {e}") from None
-    else:
-        raise ValueError(
-            f"from_mjcf needs a path, an XML string, a mujoco.MjSpec or a mujoco.MjModel, "
-            f"got {type(mjcf).__name__}"
-        )
+    try:
+        return mujoco.MjSpec.from_string(mjcf), "MJCF string"
+    except Exception as e:
+        raise ValueError(f"MJCF string: {e}") from None
+
+
+def compiled(mjcf, source=None):
+    """(MjModel, source description) from a path, an XML string, an MjSpec or an MjModel."""
+    if isinstance(mjcf, mujoco.MjModel):
+        return mjcf, source or "MjModel"
+    try:
+        spec, src = load_spec(mjcf)
+    except ValueError as e:
+        if str(e).startswith("mjcf must be"):
+            raise ValueError(f"from_mjcf needs a path, an XML string, a mujoco.MjSpec or a mujoco.MjModel, "
+                             f"got {type(mjcf).__name__}") from None
+        raise
     src = source or src
     try:
         return spec.compile(), src

@@ -1,10 +1,10 @@
 """Loading the plant's MJCF (a path, an XML string or an MjSpec) and deriving variants from it."""
-import os
 from pathlib import Path
 
 import mujoco
 import numpy as np
 
+from ..model import mjcf_read
 from ..resources import mjcf_path
 
 
@@ -21,34 +21,10 @@ def _load_plugins():
 
 
 def load_spec(mjcf=None) -> tuple:
-    """(MjSpec, source description) from None (the thesis model), a path, an XML string (``str``,
-    or ``bytes`` in UTF-8, a byte-order mark allowed) or an MjSpec."""
-    if mjcf is None:
-        mjcf = default_mjcf()
-    if isinstance(mjcf, mujoco.MjSpec):
-        return mjcf.copy(), "MjSpec"
-    if isinstance(mjcf, (bytes, bytearray)):
-        try:
-            mjcf = bytes(mjcf).decode("utf-8-sig")
-        except UnicodeDecodeError as e:
-            raise ValueError(f"MJCF given as bytes must be UTF-8 XML: {e}") from None
-    if not isinstance(mjcf, (str, os.PathLike)):
-        raise ValueError(f"mjcf must be a path, an XML string or a mujoco.MjSpec, got {type(mjcf).__name__}")
-    if isinstance(mjcf, str):
-        mjcf = mjcf.lstrip("\ufeff")
+    """(MjSpec, source description): ``urvm_mj.model.mjcf_read.load_spec`` (None, a path, an XML
+    string or bytes, an MjSpec), with the urvm.hydro plugin registered first."""
     _load_plugins()
-    if isinstance(mjcf, os.PathLike) or not mjcf.lstrip().startswith("<"):
-        p = Path(mjcf)
-        if not p.is_file():
-            raise FileNotFoundError(f"MJCF file not found: {p}")
-        try:
-            return mujoco.MjSpec.from_file(str(p)), str(p)
-        except Exception as e:  # mujoco raises ValueError with the parser's message
-            raise ValueError(f"{p}: {e}") from None
-    try:
-        return mujoco.MjSpec.from_string(mjcf), "MJCF string"
-    except Exception as e:
-        raise ValueError(f"MJCF string: {e}") from None
+    return mjcf_read.load_spec(default_mjcf() if mjcf is None else mjcf)
 
 
 def weld_vehicle(spec: mujoco.MjSpec, source: str) -> None:
