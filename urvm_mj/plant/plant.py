@@ -25,7 +25,7 @@ from .. import checks, native
 from ..hydro import as_current, coriolis_wrench
 from ..hydro.current import checked
 from ..model.mjcf_read import descends
-from ..spatial3 import skew
+from ..model.spatial import rigid_inertia as spatial_inertia
 from ..state import State, euler_to_quat, free_joint_to_fossen, quat_to_rotation
 from ..thrusters import thruster_map
 from . import backends
@@ -74,13 +74,10 @@ class Accelerations:
 
 
 def rigid_inertia(m, b):
-    """6x6 rigid-body inertia of body b at its frame origin, body frame, Fossen order."""
-    mass = m.body_mass[b]
-    c = m.body_ipos[b]
+    """6x6 rigid-body inertia of body b of a compiled model at its frame origin, body frame, Fossen
+    order (``urvm_mj.model.spatial.rigid_inertia`` of MuJoCo's mass, CoM and principal inertia)."""
     Ri = quat_to_rotation(m.body_iquat[b])
-    Ic = Ri @ np.diag(m.body_inertia[b]) @ Ri.T
-    S = skew(c)
-    return np.block([[mass * np.eye(3), -mass * S], [mass * S, Ic - mass * S @ S]])
+    return spatial_inertia(m.body_mass[b], m.body_ipos[b], Ri @ np.diag(m.body_inertia[b]) @ Ri.T)
 
 
 _vector = checks.vector
