@@ -40,7 +40,9 @@ class BuildPlugin(build_ext):
 
 setup(
     ext_modules=[Extension("urvm_mj.native._urvm_hydro", sources=["urvm_mj/native/src/urvm_hydro.c",
-                                                                 "urvm_mj/native/src/urvm_control.c"],
+                                                                 "urvm_mj/native/src/urvm_control.c",
+                                                                 "urvm_mj/native/src/urvm_loop.c",
+                                                                 "urvm_mj/native/src/urvm_sensors.c"],
                            optional=True)],
     cmdclass={"build_ext": BuildPlugin},
 )

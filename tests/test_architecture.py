@@ -31,6 +31,7 @@ DOORS = {   # node -> the nodes it may import
     "spatial3": set(),
     "checks": set(),
     "resources": set(),
+    "data": set(),   # urvm_mj/data: shipped data sets and the scripts that converted them (stdlib + numpy)
     "hydro": FOUNDATION,
     "thrusters": FOUNDATION | {"hydro"},
     "model": LAWS,
@@ -40,9 +41,11 @@ DOORS = {   # node -> the nodes it may import
     "batch": FOUNDATION | {"plant", "native"},
     "records": FOUNDATION,
     "scenarios": FOUNDATION,
-    "experiments": LAWS | {"plant", "model", "control", "records", "scenarios", "viz"},
+    "experiments": LAWS | {"plant", "model", "control", "records", "scenarios", "viz", "loop"},
     "viz": LAWS | {"plant", "records"},
-    "env": LAWS | {"plant", "model", "control", "scenarios"},
+    "loop": LAWS | {"plant", "model", "control", "native", "records", "scenarios"},   # the compiled closed loop
+    "env": LAWS | {"plant", "model", "control", "scenarios", "loop", "native"},
+    "studies": LAWS | {"plant", "model", "control", "loop", "records", "scenarios", "native"},
     "bench": ANY,
     "cli": ANY,
     "urvm_mj": ANY,   # the root facade (``from urvm_mj import Plant``); cycles through it still fail
@@ -304,6 +307,6 @@ def test_checker_accepts_doors_and_own_private_names(tmp_path):
 
 def test_checker_reports_a_node_missing_from_the_door_table(tmp_path):
     roots = _write(tmp_path, {"urvm_mj/__init__.py": "", "urvm_mj/plant/__init__.py": "",
-                              "urvm_mj/studies/__init__.py": "from .. import plant\n"})
+                              "urvm_mj/mystery/__init__.py": "from .. import plant\n"})
     edges, _ = analyse(roots)
-    assert any("node 'studies'" in b for b in door_violations(edges))
+    assert any("node 'mystery'" in b for b in door_violations(edges))

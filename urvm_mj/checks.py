@@ -73,3 +73,13 @@ def _show(a):
         return np.asarray(a).tolist()
     except Exception:  # pragma: no cover - repr of an object numpy cannot list
         return repr(a)
+
+
+def step_count(duration, timestep, name="duration"):
+    """``round(duration / timestep)``, refused with a message naming ``name`` unless it is >= 1."""
+    d = scalar(duration, name, positive=True)
+    n = int(round(d / timestep))
+    if n < 1:
+        raise ValueError(f"{name} = {d:g} s is less than one plant step ({timestep:g} s): nothing to "
+                         f"simulate; give {name} >= {timestep:g} s")
+    return n

@@ -50,6 +50,44 @@ def stack(rows):
     return {k: np.array([r[k] for r in rows]) for k in keys}
 
 
+# The Euler-angle columns of the pose series. They are recorded wrapped, as they are defined (eta's
+# angles from MuJoCo's quaternion, in (-pi, pi]; error_body's wrapped to [-pi, pi) so that the
+# controller turns the short way round), and drawn continuous (figures, Rerun), where the angle
+# turned is the point: a heading through +-pi would otherwise be drawn as a jump of 2 pi.
+ANGLE_COLUMNS = {"eta": slice(3, 6), "error_body": slice(3, 6)}
+
+
+class Unwrap:
+    """Makes the angle columns (``ANGLE_COLUMNS``) of series continuous (``np.unwrap`` along time),
+    carrying on across consecutive slices of one run (a live or paced recording): call it with each
+    slice of series ``name`` in order. Other series, and samples without a wrap, pass unchanged."""
+
+    def __init__(self):
+        self._last = {}    # name -> (last raw angles, last drawn angles)
+
+    def __call__(self, name, a):
+        cols = ANGLE_COLUMNS.get(name)
+        a = np.asarray(a)
+        if cols is None or a.ndim != 2 or a.shape[1] != 6 or len(a) == 0:
+            return a
+        ang = a[:, cols].astype(float)
+        last = self._last.get(name)
+        if last is None:
+            cont = np.unwrap(ang, axis=0)
+        else:
+            raw, drawn = last
+            cont = np.unwrap(np.vstack([raw, ang]), axis=0)[1:] + (drawn - raw)
+        self._last[name] = (ang[-1].copy(), cont[-1].copy())
+        out = a.astype(float)
+        out[:, cols] = cont
+        return out
+
+
+def unwrapped(name, a):
+    """Series ``name`` (time first) of one whole run with its angle columns continuous (see ``Unwrap``)."""
+    return Unwrap()(name, a)
+
+
 @dataclass
 class ExperimentResult:
     """``cases[name]`` maps series names to arrays whose first axis is time (``t``).

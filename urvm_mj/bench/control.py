@@ -5,9 +5,13 @@ Latency (wall clock per update, median and p99) over the measurements of one rec
   python      StationKeeper(backend="python") called from Python
   native      StationKeeper(backend="native") called from Python (ctypes call, the ``last`` dict)
   native C    the compiled update alone, timed inside C (what a loop with no Python per step pays)
-Closed loop (steps/s, process CPU time, best of interleaved repeats, one run): the plant alone
-(``Plant.step`` with constant inputs) against the Python loop of ``run_case``
-(``Measurement.from_plant`` + native keeper + ``Plant.step``) per integrator, ABA and Newton-Euler.
+Closed loop (steps/s, process CPU time, best of interleaved repeats, one run), per integrator, ABA
+and Newton-Euler: the plant alone (``Plant.step(n=...)``: its C step loop, constant inputs), the
+compiled closed loop (``urvm_mj.loop.closed_loop``, nothing recorded: plant + Measurement + compiled
+keeper at 1 kHz, no Python per step) and, for reference, a Python loop (``Measurement.from_plant`` +
+native keeper + ``Plant.step`` per step).
+Batch (wall clock, best of repeats): ``loop.run_many`` of K station-keeping scenarios (different
+currents) on 1 and 2 threads, building included.
 """
 import time
 
@@ -27,7 +31,13 @@ def add_arguments(p):
                    help="controller updates per latency row (default 10000)")
     p.add_argument("--python-updates", type=number(minimum=10), default=None,
                    help="updates for the Python latency row (default: --updates)")
-    p.add_argument("--steps", type=number(), default=1000, help="closed-loop steps per repeat (default 1000)")
+    p.add_argument("--steps", type=number(), default=1000,
+                   help="steps per repeat of the Python loop (default 1000)")
+    p.add_argument("--loop-steps", type=number(), default=5000,
+                   help="steps per repeat of the plant alone and the compiled loop (default 5000)")
+    p.add_argument("--batch", type=number(), default=4, help="scenarios in the batch rows (default 4)")
+    p.add_argument("--batch-seconds", type=number(float, minimum=0.01), default=5.0,
+                   help="simulated seconds per batch scenario (default 5)")
     p.add_argument("--repeats", type=number(), default=5, help="best of N interleaved repeats (default 5)")
 
 
@@ -65,22 +75,48 @@ def _stats(ns):
 
 
 def _loops(integrator, model, gains):
+    from ..loop import closed_loop
     tau = profile(THESIS_TORQUES)
-    alone = Plant(integrator=integrator)
-    loop = Plant(integrator=integrator)
-    keeper = StationKeeper(_desc(), model=model, gains=gains, backend="native")
+    alone, compiled, py = (Plant(integrator=integrator) for _ in range(3))
+    keepers = [StationKeeper(_desc(), model=model, gains=gains, backend="native") for _ in range(2)]
     tau0, v0 = tau(0.0), np.zeros(4)
 
     def plant_alone(n):
-        for _ in range(n):
-            alone.step(tau=tau0, voltage=v0)
+        alone.step(tau=tau0, voltage=v0, n=n)
 
-    def closed_loop(n):
+    def compiled_loop(n):
+        closed_loop(compiled, n * compiled.timestep, THESIS_TORQUES, keeper=keepers[0], series=None,
+                    backend="native")
+
+    def python_loop(n):
+        keeper = keepers[1]
         for _ in range(n):
-            t = loop.time
+            t = py.time
             tk = tau(t)
-            loop.step(tau=tk, voltage=keeper(Measurement.from_plant(loop, tau=tk)))
-    return plant_alone, closed_loop
+            py.step(tau=tk, voltage=keeper(Measurement.from_plant(py, tau=tk)))
+    return plant_alone, compiled_loop, python_loop
+
+
+def _batch(args):
+    from ..hydro import Pulse
+    from ..loop import Scenario, run_many
+    scs = [Scenario(duration=args.batch_seconds, series=None, backend="native",
+                    current=Pulse((0.2 + 0.1 * i, 0.1, 0.0), duration=0.5, ramp=0.05))
+           for i in range(args.batch)]
+    run_many(scs[:1], threads=1)      # compile the template plant outside the timing
+    best = {}
+    for _ in range(args.repeats):
+        for th in (1, 2):
+            t0 = time.perf_counter()
+            outs = run_many(scs, threads=th)
+            best[th] = min(best.get(th, np.inf), time.perf_counter() - t0)
+            bad = [o.message for o in outs if not o.ok]
+            if bad:
+                raise SystemExit(f"bench control: a batch scenario failed: {bad[0]}")
+    steps = args.batch * round(args.batch_seconds / 0.001)
+    return {"scenarios": args.batch, "seconds_each": args.batch_seconds,
+            "threads_1_steps_s": steps / best[1], "threads_2_steps_s": steps / best[2],
+            "two_over_one": best[1] / best[2]}
 
 
 def run(args):
@@ -97,23 +133,42 @@ def run(args):
     loops = {}
     for integ, model, gains in (("rk4", "aba", SMCGains.thesis()), ("euler", "aba", SMCGains.thesis()),
                                 ("rk4", "newton-euler", SMCGains.comparative())):
-        alone, closed = _loops(integ, model, gains)
-        best = {"plant": np.inf, "loop": np.inf}
+        alone, compiled, py = _loops(integ, model, gains)
+        best = {"plant": np.inf, "loop": np.inf, "python": np.inf}
         for _ in range(args.repeats):
-            for key, fn in (("plant", alone), ("loop", closed)):
+            for key, fn, n in (("plant", alone, args.loop_steps), ("loop", compiled, args.loop_steps),
+                               ("python", py, args.steps)):
                 t0 = time.process_time()
-                fn(args.steps)
-                best[key] = min(best[key], time.process_time() - t0)
-        sps = {k: args.steps / v for k, v in best.items()}
+                fn(n)
+                best[key] = min(best[key], (time.process_time() - t0) / n)
+        sps = {k: 1.0 / v for k, v in best.items()}
         loops[f"{model} {integ}"] = {"plant_alone_steps_s": sps["plant"], "closed_loop_steps_s": sps["loop"],
                                      "loop_over_plant": sps["loop"] / sps["plant"],
-                                     "closed_loop_real_time_factor": sps["loop"] * 0.001}
+                                     "closed_loop_real_time_factor": sps["loop"] * 0.001,
+                                     "python_loop_steps_s": sps["python"],
+                                     "python_loop_over_plant": sps["python"] / sps["plant"]}
     ratio = lat["python"]["median_us"] / lat["native C"]["median_us"]
-    return {"latency": lat, "python_over_native_c_median": ratio, "closed_loop": loops,
-            "steps_per_repeat": args.steps, "repeats": args.repeats,
-            "targets": {"native_c_median_us": 3.0, "native_c_p99_us": 10.0},
-            "clock": "latency: wall clock per update; closed loop: process CPU time, best of interleaved "
-                     "repeats"}
+    report = {"latency": lat, "python_over_native_c_median": ratio, "closed_loop": loops,
+              "batch": _batch(args), "steps_per_repeat": args.steps, "loop_steps_per_repeat": args.loop_steps,
+              "repeats": args.repeats,
+              "targets": {"native_c_median_us": 3.0, "native_c_p99_us": 10.0, "loop_over_plant_rk4": 0.75,
+                          "loop_over_plant_euler": 0.5, "loop_over_plant_newton_euler_rk4": 0.6,
+                          "batch_two_over_one": 1.8},
+              "clock": "latency: wall clock per update; closed loop: process CPU time, best of interleaved "
+                       "repeats; batch: wall clock, best of repeats"}
+    env_rows = _env_rows(args)
+    if env_rows is not None:
+        report["env"] = env_rows
+    return report
+
+
+def _env_rows(args):
+    """The environment rows (urvm_mj/bench/env.py), when that module is there."""
+    try:
+        from . import env
+    except ImportError:
+        return None
+    return env.env_rows(args)
 
 
 def table(report):
@@ -126,10 +181,23 @@ def table(report):
                  f"python / native C (median) = {report['python_over_native_c_median']:.0f}x")
     lines.append("")
     lines.append(f"{'closed loop':<18s} {'plant st/s':>11s} {'loop st/s':>10s} {'loop/plant':>10s} "
-                 f"{'x real time':>11s}")
+                 f"{'x real time':>11s} {'python loop/plant':>18s}")
     for k, r in report["closed_loop"].items():
         lines.append(f"{k:<18s} {r['plant_alone_steps_s']:11.0f} {r['closed_loop_steps_s']:10.0f} "
-                     f"{r['loop_over_plant']:10.2f} {r['closed_loop_real_time_factor']:11.1f}")
-    lines.append("(closed loop = a Python loop: Measurement.from_plant + native keeper + Plant.step "
-                 "per 1 ms step)")
+                     f"{r['loop_over_plant']:10.2f} {r['closed_loop_real_time_factor']:11.1f} "
+                     f"{r['python_loop_over_plant']:18.2f}")
+    lines.append(f"targets: loop/plant >= {t['loop_over_plant_rk4']:g} (ABA RK4), "
+                 f">= {t['loop_over_plant_euler']:g} (ABA Euler), "
+                 f">= {t['loop_over_plant_newton_euler_rk4']:g} (N-E RK4)")
+    lines.append("(loop = the compiled closed loop, urvm_mj.loop.closed_loop; python loop = "
+                 "Measurement.from_plant + native keeper + Plant.step per 1 ms step)")
+    b = report["batch"]
+    lines.append("")
+    lines.append(f"batch run_many ({b['scenarios']} x {b['seconds_each']:g} s): 1 thread "
+                 f"{b['threads_1_steps_s']:.0f} steps/s, 2 threads {b['threads_2_steps_s']:.0f} steps/s, "
+                 f"2/1 = {b['two_over_one']:.2f} (target >= {t['batch_two_over_one']:g})")
+    if "env" in report:
+        from . import env
+        lines.append("")
+        lines.extend(env.table_rows(report["env"]))
     return "\n".join(lines)

@@ -7,10 +7,18 @@ from .allocation import EvenSplit, PseudoInverse, allocator
 from .measurement import Measurement
 from .newton_euler import NewtonEulerPredictor
 from .smc import DOFS, AxisGains, SMCGains, dof_index, sliding_acceleration, sliding_mode
-from .station_keeper import ABAPredictor, StationKeeper, ThrusterDriver, pose_error_body
+from .station_keeper import ABAPredictor, StationKeeper, ThrusterDriver, pose_error_body, pose_errors_body
 from .thruster_control import ThrustController, ThrustUnreachable, thrust_inverse, zoh_feedback_gain
 
 __all__ = ["allocation", "EvenSplit", "PseudoInverse", "allocator", "Measurement", "NewtonEulerPredictor",
            "DOFS", "dof_index", "AxisGains", "SMCGains", "sliding_acceleration", "sliding_mode",
-           "ABAPredictor", "StationKeeper", "ThrusterDriver", "pose_error_body", "ThrustController",
+           "ABAPredictor", "StationKeeper", "ThrusterDriver", "pose_error_body", "pose_errors_body",
+           "ThrustController",
            "ThrustUnreachable", "thrust_inverse", "zoh_feedback_gain"]
+
+# Appendix F / 7.4.2: centralized sliding-mode control of vehicle and joints, redundancy resolution
+from .centralized import CentralizedGains, CentralizedSMC, DOFGains, Hold, Reference  # noqa: E402
+from .redundancy import Circle, IKGains, Line, TaskPriorityReference, dls, ee_jacobian  # noqa: E402
+
+__all__ += ["CentralizedSMC", "CentralizedGains", "DOFGains", "Reference", "Hold", "TaskPriorityReference",
+            "IKGains", "Circle", "Line", "dls", "ee_jacobian"]

@@ -91,6 +91,8 @@ def library():
         "rnea": (I, (P, I, P, I, P)),
         "loads": (None, (P, D, I, P, P, P, P)),
         "bench": (I, (P, P, I, I, P)),
+        "drive": (I, (P, D, P, P, P, P, I, I, P)),
+        "due": (I, (P, D)),
     }
     for name, (res, args) in signatures.items():
         fn = getattr(lib, "urvm_ctl_" + name)
@@ -187,19 +189,35 @@ def _healey_row(p):
 
 def pack_controller(keeper):
     """The controller buffer of a (Python-built) StationKeeper."""
-    from .allocation import EvenSplit, PseudoInverse
     from .newton_euler import NewtonEulerPredictor
     from .station_keeper import ABAPredictor
-    drv = keeper.driver
+    gains = np.zeros((len(keeper.dofs), G_REC))
+    for i, (j, g) in enumerate(zip(keeper.idx, keeper.axes)):
+        gains[i] = (j, g.lam, g.reaching_gain, g.boundary_layer, g.F, g.F_rel, g.beta, g.inertia_hat)
+    if isinstance(keeper.predictor, ABAPredictor):
+        model_kind = 0
+    elif isinstance(keeper.predictor, NewtonEulerPredictor):
+        model_kind = 1
+    else:
+        raise NativeRefused(f"predictor {type(keeper.predictor).__name__} is not in the compiled controller "
+                            f"(the ABA and the Newton-Euler comparator)")
+    return _pack(keeper.driver, gains, model_kind, 0 if keeper.inertia == "gains" else 1, keeper.period,
+                 keeper._target0)
+
+
+def pack_driver(driver):
+    """The controller buffer of a ThrusterDriver alone (no sliding-mode DOF: urvm_ctl_drive only)."""
+    return _pack(driver, np.zeros((0, G_REC)), 0, 0, driver.thrusters.period or 0.001, None)
+
+
+def _pack(drv, gains, model_kind, inertia, period, target):
+    from .allocation import EvenSplit, PseudoInverse
     tc = drv.thrusters
     h = tc.n
     if h > MAX_THRUSTERS:
         raise NativeRefused(f"{h} thrusters: the compiled controller takes at most {MAX_THRUSTERS}")
     alloc = drv.allocate
-    nd = len(keeper.dofs)
-    gains = np.zeros((nd, G_REC))
-    for i, (j, g) in enumerate(zip(keeper.idx, keeper.axes)):
-        gains[i] = (j, g.lam, g.reaching_gain, g.boundary_layer, g.F, g.F_rel, g.beta, g.inertia_hat)
+    nd = len(gains)
     thr = np.zeros((h, T_REC))
     for j, p in enumerate(tc.params):
         thr[j, :3], thr[j, 3:6], thr[j, 6] = drv.positions[j], drv.directions[j], tc._gain[j]
@@ -231,16 +249,8 @@ def pack_controller(keeper):
     else:
         raise NativeRefused(f"allocation {type(alloc).__name__} is not in the compiled controller "
                             f"(even, pinv)")
-    target = keeper._target0
     head = np.zeros(C_LEN)
-    if isinstance(keeper.predictor, ABAPredictor):
-        model_kind = 0
-    elif isinstance(keeper.predictor, NewtonEulerPredictor):
-        model_kind = 1
-    else:
-        raise NativeRefused(f"predictor {type(keeper.predictor).__name__} is not in the compiled controller "
-                            f"(the ABA and the Newton-Euler comparator)")
-    head[:15] = (ABI, model_kind, 0 if keeper.inertia == "gains" else 1, keeper.period, nd, h, kind,
+    head[:15] = (ABI, model_kind, inertia, period, nd, h, kind,
                  limits is not None, tc.voltage_limit is not None,
                  tc.voltage_limit or 0.0, tc.rho, tc.omega_max, TOL, MAX_ITER, target is not None)
     if target is not None:
@@ -440,6 +450,38 @@ class NativeKeeper:
             self._held = v
         return self._held
 
+    # -- the compiled closed loop (urvm_mj.loop) drives this controller from C --------------------
+    @property
+    def layout(self):
+        """{name: slice} of the diagnostics vector (``diag``): s, k, f_hat, error_body, wrench_cmd, ..."""
+        return dict(self._sl)
+
+    def begin_loop(self, kp):
+        """Before the C loop calls this controller: the keeper's target as ``__call__`` would pass it."""
+        if kp.target is not self.target:
+            self._sync_target(kp.target)
+            if kp.target is not None:
+                kp.target = self.target
+
+    def end_loop(self, kp, updated):
+        """After the C loop: the keeper's t0, target and ``last`` as the same calls from Python leave
+        them (``updated``: whether any update ran)."""
+        st = self.state()
+        if kp._t0 is None and st[0]:
+            kp._t0 = float(st[1])
+            kp.target = self.target
+        if updated:
+            d, sl = self.diag.copy(), self._sl
+            v = d[sl["_voltage"]].copy()
+            kp.last = {key: d[sl[key]] for key in LAST_KEYS if key in sl}
+            kp.last["boundary_layer"] = self.phi.copy()
+            kp.last["voltage"] = v
+            self._held = st[13 + 3 * self.h:13 + 4 * self.h].copy()
+
+    def raise_for(self, rc, m):
+        """Raise the Python path's exception for the controller's failure code ``rc`` at Measurement m."""
+        self._raise(rc, m)
+
     def _raise(self, rc, m):
         """The Python path's exception for a failed compiled update (same type and message)."""
         d, sl = self.diag, self._sl
@@ -472,6 +514,58 @@ class NativeKeeper:
         if rc:
             raise RuntimeError(f"urvm_ctl_bench: update failed with code {rc}")
         return ns
+
+
+class NativeDriver:
+    """The compiled ThrusterDriver (allocation + model-based thruster control, eq 6.40-6.45) of a Python
+    ``ThrusterDriver``, for loops that drive the thrusters from a wrench or thrust demand (the
+    ``station_keeping_wrench`` task, the thruster-control experiment). The observer state lives in C."""
+
+    def __init__(self, driver, model):
+        self.mbuf = pack_model(model)
+        self.cbuf = pack_driver(driver)
+        self.h = driver.thrusters.n
+        self.thrusters = driver.thrusters
+        self.lib = library()
+        handle = self.lib.urvm_ctl_new(_addr(self.mbuf), self.mbuf.size, _addr(self.cbuf), self.cbuf.size)
+        if not handle:
+            raise MemoryError("urvm_ctl_new failed (out of memory or an inconsistent buffer)")
+        self.handle = ctypes.c_void_p(handle)
+        self._free = self.lib.urvm_ctl_free
+        size = self.lib.urvm_ctl_diag_size(self.handle)
+        self.diag = _view(self.lib.urvm_ctl_diag(self.handle), size)
+        o = np.cumsum([0, 0, 0, 6, 6, 6, self.h, self.h, self.h, self.h])
+        self.layout = {k: slice(o[i], o[i + 1]) for i, k in enumerate(
+            ("s", "k", "f_hat", "error_body", "wrench_cmd", "thrust_cmd", "ua_est", "omega_d", "voltage"))}
+
+    def __del__(self):
+        h = getattr(self, "handle", None)
+        if h is not None and h.value:
+            self._free(h)
+            self.handle = None
+
+    def reset(self):
+        self.lib.urvm_ctl_reset(self.handle)
+
+    def state(self):
+        out = np.zeros(self.lib.urvm_ctl_state_size(self.handle))
+        self.lib.urvm_ctl_get_state(self.handle, out.ctypes.data)
+        return out
+
+    def set_state(self, st):
+        st = np.ascontiguousarray(st, dtype=float)
+        self.lib.urvm_ctl_set_state(self.handle, st.ctypes.data)
+
+    def raise_for(self, rc, t, thrust_cmd):
+        """The Python ThrustController's exception for failure code ``rc``."""
+        if rc in (2, 3, 4):
+            ua = self.state()[12:12 + self.h].copy()
+            self.thrusters.omega_desired(np.asarray(thrust_cmd, dtype=float), ua)
+            raise RuntimeError(f"compiled thrust inverse failed (code {rc}) where the Python one did not")
+        if rc == 6:
+            raise ValueError(f"ThrustController: time went backwards ({float(self.state()[11])} -> {t}); "
+                             f"call reset()")
+        raise RuntimeError(f"urvm_ctl_drive failed with code {rc}")
 
 
 def _view(address, n):

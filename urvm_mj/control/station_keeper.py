@@ -31,6 +31,20 @@ def pose_error_body(eta, eta_d):
     return np.concatenate((R.T @ (eta[:3] - eta_d[:3]), ang))
 
 
+def pose_errors_body(eta, eta_d):
+    """``pose_error_body`` of every row of ``eta`` (N x 6), vectorised (equal to the row-wise one to
+    rounding): for recorded series."""
+    eta = np.asarray(eta, dtype=float)
+    phi, theta, psi = eta[:, 3], eta[:, 4], eta[:, 5]
+    cf, sf, ct, st, cp, sp = np.cos(phi), np.sin(phi), np.cos(theta), np.sin(theta), np.cos(psi), np.sin(psi)
+    R = np.stack((np.stack((cp * ct, -sp * cf + cp * st * sf, sp * sf + cp * st * cf), -1),
+                  np.stack((sp * ct, cp * cf + sp * st * sf, -cp * sf + sp * st * cf), -1),
+                  np.stack((-st, ct * sf, ct * cf), -1)), -2)
+    dp = eta[:, :3] - np.asarray(eta_d, dtype=float)[:3]
+    ang = np.mod(eta[:, 3:] - np.asarray(eta_d, dtype=float)[3:] + np.pi, 2 * np.pi) - np.pi
+    return np.concatenate((np.einsum("nji,nj->ni", R, dp), ang), axis=1)
+
+
 class ThrusterDriver:
     """Body wrench -> thruster voltages: allocation ('even' or 'pinv') then, per thruster, the
     model-based velocity controller with its u_a observer (eq 6.40-6.45). Layout and Healey
@@ -156,6 +170,12 @@ class StationKeeper:
         self.reset()
         self._native, self.backend, self.backend_note = _select_backend(self, backend)
 
+    @property
+    def compiled(self):
+        """The compiled update (``control.native.NativeKeeper``) this keeper runs, None on the Python
+        backend: ``urvm_mj.loop`` steps it from C."""
+        return self._native
+
     def reset(self):
         self.target = None if self._target0 is None else self._target0.copy()
         self.driver.reset()
@@ -178,6 +198,17 @@ class StationKeeper:
             _refuse_absurd(m, None)
             raise ValueError(f"StationKeeper: non-finite voltages {v.tolist()} at t = {m.t} s")
         return v
+
+    def due(self, t):
+        """Whether a call at time ``t`` recomputes the voltages (the zero-order hold's next update has
+        come, or nothing was computed yet); either backend. The sensors (control/sensors.py) are
+        sampled at exactly these calls."""
+        if self._native is not None:
+            st = self._native.state()      # [has_t0, t0, has_target, target 6, k, ...]
+            started, t0, k = st[0] != 0.0, float(st[1]), float(st[9])
+        else:
+            started, t0, k = self._volts is not None, self._t0, self._k
+        return not started or t >= t0 + k * self.period - 1e-9 * self.period
 
     def _python_call(self, m):
         if self._t0 is None:

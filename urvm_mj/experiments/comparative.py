@@ -34,21 +34,22 @@ def simulate(*, tau=THESIS_TORQUES, duration=10.0, velocity=(1.0, 1.0, 0.0), pul
              current=None, mjcf=None, gains=None, dofs=("x", "y", "psi"), period=0.001, allocation="even",
              thrust_limit=20.0, voltage_limit=None, current_known=True, estimate_scale=1.6, desc=None,
              inertia="gains", integrator="rk4", timestep=0.001, record_every=10,
-             progress=True):
-    """current: overrides the pulse (any urvm_mj.hydro Current or fn(t) -> (v_f, a_f))."""
+             progress=True, loop=None):
+    """current: overrides the pulse (any urvm_mj.hydro Current or fn(t) -> (v_f, a_f)).
+    loop: the closed loop's backend (None: compiled when it can; "native"; "python")."""
     cur = Pulse(tuple(velocity), duration=pulse, ramp=ramp) if current is None else current
     desc = estimated_description(estimate_scale) if desc is None else desc
     gains = SMCGains.comparative() if gains is None else gains
     kw = dict(integrator=integrator, timestep=timestep)
     out = {"fixed": run_case(Plant(mjcf, fixed_base=True, thrusters=False, **kw), duration, tau,
-                             record_every=record_every, progress=progress, label="fixed (ideal)")}
+                             record_every=record_every, progress=progress, label="fixed (ideal)", loop=loop)}
     for model in ("aba", "newton-euler"):
         keeper = StationKeeper(desc, gains=gains, dofs=dofs, model=model, period=period,
                                allocation=allocation,
                                thrust_limit=thrust_limit, voltage_limit=voltage_limit, inertia=inertia)
         out[model] = run_case(Plant(mjcf, current=cur, **kw), duration, tau, keeper=keeper,
                               current_known=current_known, record_every=record_every, progress=progress,
-                              label=model)
+                              label=model, loop=loop)
     ideal = out["fixed"]
     metrics = {"duration_s": duration, "current_velocity_m_s": list(velocity), "pulse_s": pulse,
                "ramp_s": ramp,
@@ -76,6 +77,7 @@ def simulate(*, tau=THESIS_TORQUES, duration=10.0, velocity=(1.0, 1.0, 0.0), pul
 
 
 def figures(result, folder, plt):
+    from ..records import unwrapped  # angles drawn continuous (the .npz keeps them wrapped)
     m = result.metrics
     fig, ax = plt.subplots(figsize=(7, 4))
     for name in ("aba", "newton-euler"):
@@ -90,7 +92,7 @@ def figures(result, folder, plt):
     for a, d in zip(np.atleast_1d(ax), dofs):
         for name in ("aba", "newton-euler"):
             c = result.case(name)
-            a.plot(c["t"], c["error_body"][:, dof_index(d)], label=name)
+            a.plot(c["t"], unwrapped("error_body", c["error_body"])[:, dof_index(d)], label=name)
         a.set_ylabel(d); a.legend(fontsize=8)
     np.atleast_1d(ax)[0].set_title("Fig 6.26 vehicle position and orientation errors (body frame)")
     np.atleast_1d(ax)[-1].set_xlabel("t (s)")

@@ -5,17 +5,12 @@ import numbers
 
 import numpy as np
 
-from ..checks import scalar
+from ..checks import step_count
 
 
 def steps(duration, timestep, name="duration"):
-    """``round(duration / timestep)``, refused with a message naming ``name`` unless it is >= 1."""
-    d = scalar(duration, name, positive=True)
-    n = int(round(d / timestep))
-    if n < 1:
-        raise ValueError(f"{name} = {d:g} s is less than one plant step ({timestep:g} s): nothing to "
-                         f"simulate; give {name} >= {timestep:g} s")
-    return n
+    """``round(duration / timestep)`` (``checks.step_count``: refused naming ``name`` unless >= 1)."""
+    return step_count(duration, timestep, name)
 
 
 def thruster_index(thruster, names):

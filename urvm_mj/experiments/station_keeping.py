@@ -8,13 +8,14 @@ thrusters=False)`` (drag and added mass 60% off, no added-mass Coriolis, no thru
 """
 import numpy as np
 
-from ..control import Measurement, SMCGains, StationKeeper, dof_index, pose_error_body
+from ..control import SMCGains, StationKeeper, dof_index
 from ..hydro import as_current
+from ..loop import closed_loop
 from ..plant import Plant
-from ..records import ExperimentResult, record, stack
+from ..records import ExperimentResult
 from ..scenarios import THESIS_TORQUES
-from .options import profile, steps
-from .progress import Progress, Silent
+from .options import steps
+from .progress import Progress
 
 NAME = "station-keeping"
 
@@ -25,49 +26,18 @@ def estimated_description(scale=1.6):
 
 
 def run_case(plant, duration, tau, *, keeper=None, current_known=True, record_every=10, progress=True,
-             label="run"):
+             label="run", loop=None):
     """Step ``plant`` for ``duration`` s under the pilot's ``tau(t)``; with a ``keeper``, its voltages
-    (it sees ``Measurement.from_plant`` only). Returns the stacked series; control runs add s, boundary_layer,
-    wrench_cmd, wrench_delivered, thrust_cmd, ua_est; every run adds error_body.
+    (it sees ``Measurement.from_plant`` only). Returns the stacked series; control runs add s,
+    boundary_layer, wrench_cmd, wrench_delivered, thrust_cmd, ua_est; every run adds error_body; and
+    the total variation of the commanded wrench accumulated at every step (``tv_step``) and at the
+    recorded samples (``tv_sampled``), for the chattering measure.
 
-    Also returns the total variation of the commanded wrench accumulated at every step
-    (``tv_step``) and at the recorded samples (``tv_sampled``), for the chattering measure."""
-    n = steps(duration, plant.timestep)
-    tau = profile(np.zeros(plant.n_joints) if tau is None else tau)
-    prog = Progress(label, n) if progress else Silent()
-    eta0 = plant.state.eta.copy()
-    Lam = plant.thruster_map() if plant.n_thrusters else None
-    known = plant.current if current_known else None
-    rows, volts = [], None
-    tv_step = np.zeros(6)
-    last_w = None
-    for k in range(n + 1):
-        t = plant.time
-        tau_k = tau(t)
-        extra = {}
-        if keeper is not None:
-            volts = keeper(Measurement.from_plant(plant, tau=tau_k, current=known))
-            L = keeper.last
-            w = L["wrench_cmd"]
-            if last_w is not None:
-                tv_step += np.abs(w - last_w)
-            last_w = w
-        if k % record_every == 0 or k == n:
-            plant.forward(tau_k, volts)
-            if keeper is not None:
-                extra = {"s": L["s"], "boundary_layer": L["boundary_layer"], "wrench_cmd": L["wrench_cmd"],
-                         "thrust_cmd": L["thrust_cmd"],
-                         "ua_est": L["ua_est"], "wrench_delivered": Lam @ plant.thrust(), "f_hat": L["f_hat"]}
-            extra["error_body"] = pose_error_body(plant.state.eta, eta0)
-            rows.append(record(plant, extra))
-        if k < n:
-            plant.step(tau=tau_k, voltage=volts)
-            prog.update(k + 1)
-    c = stack(rows)
-    if keeper is not None:
-        c["tv_step"] = tv_step
-        c["tv_sampled"] = np.sum(np.abs(np.diff(c["wrench_cmd"], axis=0)), axis=0)
-    return c
+    loop: ``urvm_mj.loop.closed_loop``'s backend: None (the compiled loop, no Python per step, when it
+    can take the run; else the Python loop), "native" or "python"."""
+    prog = Progress(label, steps(duration, plant.timestep)) if progress else None
+    return closed_loop(plant, duration, tau, keeper=keeper, current_known=current_known,
+                       record_every=record_every, series="full", progress=prog, backend=loop)
 
 
 def _after_reaching(t, s, boundary_layer):
@@ -121,12 +91,14 @@ def simulate(tau=THESIS_TORQUES, current=None, duration=10.0, *, mjcf=None, gain
              model="aba", period=0.001, allocation="even", voltage_limit=None, thrust_limit=None,
              current_known=True, estimate_scale=1.6, desc=None, cases=("fixed", "released", "controlled"),
              inertia="gains", integrator="rk4", timestep=0.001, record_every=10,
-             progress=True):
+             progress=True, loop=None):
     """The pilot's torque profile ``tau(t)`` (N m per joint), the ``current`` (None, a world 3-vector,
     a ``urvm_mj.hydro`` Current or fn(t) -> (v_f, a_f)) and the ``duration`` (s) define the scenario.
 
     desc: the controller's description (default: the thesis URVM, estimated with ``estimate_scale``).
     current_known: whether the controller's Measurement carries the current.
+    loop: None (the compiled closed loop when it can take the run), "native" or "python" (see
+    ``urvm_mj.loop.closed_loop``; a pilot that must run per step needs "python").
     """
     current = as_current(current)
     desc = estimated_description(estimate_scale) if desc is None else desc
@@ -135,11 +107,12 @@ def simulate(tau=THESIS_TORQUES, current=None, duration=10.0, *, mjcf=None, gain
     kw = dict(integrator=integrator, timestep=timestep, current=current)
     if "fixed" in cases:
         p = Plant(mjcf, fixed_base=True, thrusters=False, **kw)
-        out["fixed"] = run_case(p, duration, tau, record_every=record_every, progress=progress, label="fixed")
+        out["fixed"] = run_case(p, duration, tau, record_every=record_every, progress=progress, label="fixed",
+                                loop=loop)
     if "released" in cases:
         p = Plant(mjcf, thrusters=False, **kw)
         out["released"] = run_case(p, duration, tau, record_every=record_every, progress=progress,
-                                   label="released")
+                                   label="released", loop=loop)
     keeper = None
     if "controlled" in cases:
         plant = Plant(mjcf, **kw)
@@ -147,7 +120,8 @@ def simulate(tau=THESIS_TORQUES, current=None, duration=10.0, *, mjcf=None, gain
                                allocation=allocation,
                                voltage_limit=voltage_limit, thrust_limit=thrust_limit, inertia=inertia)
         out["controlled"] = run_case(plant, duration, tau, keeper=keeper, current_known=current_known,
-                                     record_every=record_every, progress=progress, label="controlled")
+                                     record_every=record_every, progress=progress, label="controlled",
+                                     loop=loop)
     ideal = out.get("fixed")
     if ideal is not None:
         for c in out.values():
@@ -174,6 +148,7 @@ def _save(fig, folder, name, plt):
 
 
 def figures(result, folder, plt):
+    from ..records import unwrapped  # angles drawn continuous (the .npz keeps them wrapped)
     cases = result.cases
     dofs = result.info.get("dofs", ["x", "y", "psi"])
     fig, ax = plt.subplots(figsize=(5.5, 5.5))
@@ -192,8 +167,9 @@ def figures(result, folder, plt):
     fig, ax = plt.subplots(2, 1, figsize=(7, 7), sharex=True)
     for a, n in zip(ax, ("released", "controlled")):
         if n in cases:
+            err = unwrapped("error_body", cases[n]["error_body"])
             for d in dofs:
-                a.plot(cases[n]["t"], cases[n]["error_body"][:, dof_index(d)], label=f"{d} ({units[d]})")
+                a.plot(cases[n]["t"], err[:, dof_index(d)], label=f"{d} ({units[d]})")
             a.set_title(f"Fig 6.13 vehicle error in the body frame, {n}"); a.legend(fontsize=8)
     ax[1].set_xlabel("t (s)")
     _save(fig, folder, "fig6_13_vehicle_error.png", plt)

@@ -6,11 +6,11 @@ from ``Measurement.from_plant`` (propeller rates only); the plant's u_a is recor
 """
 import numpy as np
 
-from ..control import Measurement, ThrustController
+from ..loop import Drive, closed_loop
 from ..plant import Plant
-from ..records import ExperimentResult, record, stack
+from ..records import ExperimentResult
 from .options import steps, thruster_index
-from .progress import Progress, Silent
+from .progress import Progress
 
 NAME = "thruster-control"
 
@@ -26,10 +26,11 @@ def settling_time(t, y, target, rel=0.01):
 
 def simulate(*, mjcf=None, desc=None, thrust=7.0, thruster=0, duration=1.0, voltage_limit=None, k_fb=-1.0,
              period=None, discrete_gain=True, integrator="rk4", timestep=0.001, record_every=5,
-             progress=True):
+             progress=True, loop=None):
     """Step the thrust demand of thruster ``thruster`` to ``thrust`` N at t = 0 (others 0 N).
 
     period: controller period (default: the plant timestep), zero-order hold in between.
+    loop: the closed loop's backend (None: compiled when it can; "native"; "python").
     """
     from ..model import URVM
     desc = URVM.thesis() if desc is None else desc
@@ -38,26 +39,16 @@ def simulate(*, mjcf=None, desc=None, thrust=7.0, thruster=0, duration=1.0, volt
     hold = int(round(period / plant.timestep))
     if hold < 1 or abs(hold * plant.timestep - period) > 1e-12:
         raise ValueError(f"period {period} s must be a whole number of plant steps ({plant.timestep} s)")
-    ctl = ThrustController(tuple(t.params for t in desc.thrusters), desc.density, names=desc.thruster_names,
-                           k_fb=k_fb, period=period, voltage_limit=voltage_limit, discrete_gain=discrete_gain)
     k = thruster_index(thruster, desc.thruster_names)
     cmd = np.zeros(len(desc.thrusters))
     cmd[k] = thrust
+    drive = Drive(desc, cmd, kind="thrust", hold=hold, voltage_limit=voltage_limit, k_fb=k_fb, period=period,
+                  discrete_gain=discrete_gain)
+    ctl = drive.driver.thrusters
     n = steps(duration, plant.timestep)
-    prog = Progress(NAME, n) if progress else Silent()
-    rows, volts = [], None
-    for i in range(n + 1):
-        if i % hold == 0:
-            m = Measurement.from_plant(plant)
-            volts = ctl(cmd, m.omega, m.t)
-        if i % record_every == 0 or i == n:
-            plant.forward(voltage=volts)
-            rows.append(record(plant, {"thrust_cmd": cmd.copy(), "ua_est": ctl.ua_est.copy(),
-                                       "omega_d": ctl.last["omega_d"].copy()}))
-        if i < n:
-            plant.step(voltage=volts)
-            prog.update(i + 1)
-    c = stack(rows)
+    prog = Progress(NAME, n) if progress else None
+    c = closed_loop(plant, duration, None, drive=drive, record_every=record_every, progress=prog,
+                    backend=loop)
     t, T = c["t"], c["thrust"][:, k]
     ts = settling_time(t, T, thrust)
     after = t >= (ts if ts is not None else t[-1])

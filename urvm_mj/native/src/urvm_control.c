@@ -911,6 +911,55 @@ static int ne_acceleration(Ctl* c, const double* eta, const double* nu, const do
   return 0;
 }
 
+/* ThrusterDriver / ThrustController.__call__ (eq 6.40-6.45): the thrust demand in the diagnostics'
+ * thrust slot -> voltages there, the u_a observer advanced to t. with_u0: the shroud speeds u0 from
+ * nu (and the current if known); 0: u0 = 0 (ThrustController called without u0). */
+static int drive(Ctl* c, double t, const double* nu, const double R[9], int has_cur, const double* vf,
+                 const double* omega, int with_u0) {
+  int nd = c->nd, h = c->h, n = c->n;
+  DiagLayout L = diag_layout(nd, h, n);
+  double* dg = c->diag;
+  /* shroud speeds u0 (eq 4.44, assumption A13): d . (v - R^T v_f + w x r) */
+  double rel[3] = {nu[0], nu[1], nu[2]};
+  if (has_cur) {
+    double rv[3];
+    mat3T_vec(rv, R, vf);
+    for (int j = 0; j < 3; j++) rel[j] = nu[j] - rv[j];
+  }
+  double* thrust = dg + L.thrust;
+  int ob = observe(c, t);
+  if (ob) return ob == 1 ? 6 : 8;
+  for (int j = 0; j < h; j++) {
+    const double* T = c->thr + T_REC*j;
+    double wr[3];
+    cross3(wr, nu + 3, T);
+    double x[3] = {rel[0] + wr[0], rel[1] + wr[1], rel[2] + wr[2]};
+    c->u0[j] = with_u0 ? dot3(T + 3, x) : 0.0;
+    c->tau_d[j] = thrust[j];
+  }
+  double* ua = dg + L.ua;
+  double* wd = dg + L.omega_d;
+  memcpy(ua, c->ua, (size_t)h*sizeof(double));
+  int status[16];
+  thrust_inverse(c->thr + 7, T_REC, h, c->rho, thrust, ua, c->omega_max, c->tol, c->max_iter, wd, status);
+  for (int o = 0; o < h; o++) {     /* the first failure in the order the Python groups meet them */
+    int j = c->order[o];
+    if (status[j]) { c->err_index = j; return status[j] + 1; }
+  }
+  double* v = dg + L.volts;
+  for (int j = 0; j < h; j++) {
+    const double* T = c->thr + T_REC*j;
+    const double* P = T + 7;
+    double g1, g2;
+    loads(P, c->rho, omega[j], ua[j], &g1, &g2);
+    /* eq 6.44-6.45 with r/k_m = kh/k2 and k_b = k1/k2 (b_m = 0, eq 4.29) */
+    double vj = (P[H_KH]/P[H_K2])*(g2 + T[6]*(omega[j] - wd[j])) + (P[H_K1]/P[H_K2])*wd[j];
+    if (c->has_vlim) vj = clip(vj, -c->vlim, c->vlim);
+    v[j] = vj;
+  }
+  return 0;
+}
+
 /* One control update (StationKeeper._update). Returns 0, or an error code (err_index names the
  * thruster): 2 thrust not finite, 3 unreachable, 4 no convergence, 5 singular model inertia,
  * 6 time went backwards, 8 an observer span beyond MAX_OBSERVER_STEPS ms. The thruster state advances before a g1^-1 failure, as in Python. */
@@ -962,47 +1011,10 @@ static int update(Ctl* c, double t, const double* eta, const double* nu, const d
   memcpy(dg + L.f_hat, f_hat, sizeof f_hat);
   memcpy(dg + L.err, e, sizeof e);
   memcpy(dg + L.wrench, wrench, sizeof wrench);
-  /* shroud speeds u0 (eq 4.44, assumption A13): d . (v - R^T v_f + w x r) */
-  double rel[3] = {nu[0], nu[1], nu[2]};
-  if (has_cur) {
-    double rv[3];
-    mat3T_vec(rv, R, vf);
-    for (int j = 0; j < 3; j++) rel[j] = nu[j] - rv[j];
-  }
-  double* thrust = dg + L.thrust;
-  allocate(c, wrench, thrust);
-  int ob = observe(c, t);
-  if (ob) return ob == 1 ? 6 : 8;
-  for (int j = 0; j < h; j++) {
-    const double* T = c->thr + T_REC*j;
-    double wr[3];
-    cross3(wr, nu + 3, T);
-    double x[3] = {rel[0] + wr[0], rel[1] + wr[1], rel[2] + wr[2]};
-    c->u0[j] = dot3(T + 3, x);
-    c->tau_d[j] = thrust[j];
-  }
-  double* ua = dg + L.ua;
-  double* wd = dg + L.omega_d;
-  memcpy(ua, c->ua, (size_t)h*sizeof(double));
-  int status[16];
-  thrust_inverse(c->thr + 7, T_REC, h, c->rho, thrust, ua, c->omega_max, c->tol, c->max_iter, wd, status);
-  for (int o = 0; o < h; o++) {     /* the first failure in the order the Python groups meet them */
-    int j = c->order[o];
-    if (status[j]) { c->err_index = j; return status[j] + 1; }
-  }
-  double* v = dg + L.volts;
-  for (int j = 0; j < h; j++) {
-    const double* T = c->thr + T_REC*j;
-    const double* P = T + 7;
-    double g1, g2;
-    loads(P, c->rho, omega[j], ua[j], &g1, &g2);
-    /* eq 6.44-6.45 with r/k_m = kh/k2 and k_b = k1/k2 (b_m = 0, eq 4.29) */
-    double vj = (P[H_KH]/P[H_K2])*(g2 + T[6]*(omega[j] - wd[j])) + (P[H_K1]/P[H_K2])*wd[j];
-    if (c->has_vlim) vj = clip(vj, -c->vlim, c->vlim);
-    v[j] = vj;
-  }
-  return 0;
+  allocate(c, wrench, dg + L.thrust);
+  return drive(c, t, nu, R, has_cur, vf, omega, 1);
 }
+
 
 /* StationKeeper.__call__: the measurement in = [t, eta 6, nu 6, q n, qd n, tau n, omega h, has_current,
  * v_f 3, a_f 3]; writes the held voltages to volts (h). *updated = 1 when this call recomputed them
@@ -1028,6 +1040,35 @@ int urvm_ctl_call(void* handle, const double* in, double* volts, int* updated) {
     *updated = 1;
   }
   memcpy(volts, c->volts, (size_t)h*sizeof(double));
+  return 0;
+}
+
+/* The low-level loop alone (ThrusterDriver, ThrustController): cmd is a body wrench (6, allocated
+ * first; is_wrench = 1) or the thrust demand (h); eta gives R for u0. with_u0 as in drive(). Writes
+ * the voltages to volts (h); the diagnostics' thrust, ua, omega_d and volts slots are fresh. */
+int urvm_ctl_drive(void* handle, double t, const double* eta, const double* nu, const double* omega,
+                   const double* cmd, int is_wrench, int with_u0, double* volts) {
+  Ctl* c = handle;
+  DiagLayout L = diag_layout(c->nd, c->h, c->n);
+  double R[9];
+  euler_to_rotation(R, eta + 3);
+  if (is_wrench) allocate(c, cmd, c->diag + L.thrust);
+  else memcpy(c->diag + L.thrust, cmd, (size_t)c->h*sizeof(double));
+  int rc = drive(c, t, nu, R, 0, NULL, omega, with_u0);
+  if (rc) return rc;
+  memcpy(volts, c->diag + L.volts, (size_t)c->h*sizeof(double));
+  return 0;
+}
+
+/* Whether urvm_ctl_call at time t recomputes (the sensors of a closed loop sample only then). */
+int urvm_ctl_due(const void* handle, double t) {
+  const Ctl* c = handle;
+  return !c->has_volts || !c->has_t0 || t >= c->t0 + c->k*c->period - 1e-9*c->period;
+}
+
+int urvm_ctl_sizes(const void* handle, int* out) {   /* n, h, nd, ndiag, input size */
+  const Ctl* c = handle;
+  out[0] = c->n; out[1] = c->h; out[2] = c->nd; out[3] = c->ndiag; out[4] = 1 + 12 + 3*c->n + c->h + 7;
   return 0;
 }
 

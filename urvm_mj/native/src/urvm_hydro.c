@@ -1228,39 +1228,59 @@ static int out_of_bounds(const mjtNum* x, int n) {
  * -1: out of memory). For Plant.step: the Python loop costs more than the step. */
 int urvm_instance(const mjModel* m);
 
-int urvm_step_n(const mjModel* m, mjData* d, int n, int* why) {
+/* One guarded mj_step (the body of urvm_step_n): 1 if good; 0 if it failed (*why as below), the
+ * state before it restored. last: scratch of 1 + nq + 2 nv + na doubles. inst: urvm_instance(m). */
+int urvm_step_guarded(const mjModel* m, mjData* d, int inst, mjtNum* last, int* why) {
   int nq = m->nq, nv = m->nv, na = m->na;
+  mjtNum *lq = last + 1, *lv = lq + nq, *la = lv + nv, *lw = la + na;
+  last[0] = d->time;
+  memcpy(lq, d->qpos, nq*sizeof(mjtNum));
+  memcpy(lv, d->qvel, nv*sizeof(mjtNum));
+  memcpy(la, d->act, na*sizeof(mjtNum));
+  memcpy(lw, d->qacc_warmstart, nv*sizeof(mjtNum));
+  int warned = d->warning[mjWARN_BADQACC].number;
+  mj_step(m, d);
+  Urvm* u = inst >= 0 ? (Urvm*) d->plugin_data[inst] : NULL;
+  int err = u && u->cerr;
+  int bad = d->warning[mjWARN_BADQACC].number != warned || out_of_bounds(d->qpos, nq)
+            || out_of_bounds(d->qvel, nv) || out_of_bounds(d->act, na);
+  if (err || bad) {
+    d->time = last[0];
+    memcpy(d->qpos, lq, nq*sizeof(mjtNum));
+    memcpy(d->qvel, lv, nv*sizeof(mjtNum));
+    memcpy(d->act, la, na*sizeof(mjtNum));
+    memcpy(d->qacc_warmstart, lw, nv*sizeof(mjtNum));
+    if (u) u->have_aug = u->cvalid = u->cerr = 0;
+    *why = err ? 2 : 1;
+    return 0;
+  }
+  return 1;
+}
+
+int urvm_step_n(const mjModel* m, mjData* d, int n, int* why) {
   int inst = urvm_instance(m);
   *why = 0;
-  mjtNum* last = (mjtNum*) malloc((1 + nq + 2*nv + na)*sizeof(mjtNum));
+  mjtNum* last = (mjtNum*) malloc((1 + m->nq + 2*m->nv + m->na)*sizeof(mjtNum));
   if (!last) return -1;
-  mjtNum *lq = last + 1, *lv = lq + nq, *la = lv + nv, *lw = la + na;
   for (int k = 0; k < n; k++) {
-    last[0] = d->time;
-    memcpy(lq, d->qpos, nq*sizeof(mjtNum));
-    memcpy(lv, d->qvel, nv*sizeof(mjtNum));
-    memcpy(la, d->act, na*sizeof(mjtNum));
-    memcpy(lw, d->qacc_warmstart, nv*sizeof(mjtNum));
-    int warned = d->warning[mjWARN_BADQACC].number;
-    mj_step(m, d);
-    Urvm* u = inst >= 0 ? (Urvm*) d->plugin_data[inst] : NULL;
-    int err = u && u->cerr;
-    int bad = d->warning[mjWARN_BADQACC].number != warned || out_of_bounds(d->qpos, nq)
-              || out_of_bounds(d->qvel, nv) || out_of_bounds(d->act, na);
-    if (err || bad) {
-      d->time = last[0];
-      memcpy(d->qpos, lq, nq*sizeof(mjtNum));
-      memcpy(d->qvel, lv, nv*sizeof(mjtNum));
-      memcpy(d->act, la, na*sizeof(mjtNum));
-      memcpy(d->qacc_warmstart, lw, nv*sizeof(mjtNum));
-      if (u) u->have_aug = u->cvalid = u->cerr = 0;
-      *why = err ? 2 : 1;
+    if (!urvm_step_guarded(m, d, inst, last, why)) {
       free(last);
       return k;
     }
   }
   free(last);
   return n;
+}
+
+/* The world-frame current [v_f a_f] this data's plugin applies at time t (out: 6). 0; 1 if the data's
+ * current function failed (out zero, the failure flagged as in a step); -1 without the plugin. */
+int urvm_current_at(const mjModel* m, mjData* d, double t, double* out) {
+  int inst = urvm_instance(m);
+  memset(out, 0, 6*sizeof(double));
+  if (inst < 0 || !d->plugin_data[inst]) return -1;
+  Urvm* u = (Urvm*) d->plugin_data[inst];
+  current(u, d->plugin_state + m->plugin_stateadr[inst], t, out, out + 3);
+  return u->cerr ? 1 : 0;
 }
 
 /* index of this plugin's instance in a compiled model, -1 if none */

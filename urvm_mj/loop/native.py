@@ -1,0 +1,172 @@
+"""ctypes side of ``urvm_mj/native/src/urvm_loop.c``: one ``UrvmLoop`` record per run, its buffers
+owned here (numpy arrays kept alive by the ``NativeLoop`` object), stepped in chunks with the GIL
+released (ctypes releases it around every foreign call), so threads run loops side by side.
+"""
+import ctypes
+
+import numpy as np
+
+from ..scenarios import PiecewiseTorque, SinusoidTorque
+
+ABI = 1
+PILOT_ZERO, PILOT_TABLE, PILOT_PIECEWISE, PILOT_SINUSOID = range(4)
+VOLT_HELD, VOLT_KEEPER, VOLT_WRENCH, VOLT_THRUST = range(4)
+WHY_OK, WHY_DIVERGED, WHY_CURRENT, WHY_CONTROLLER, WHY_VOLTAGE, WHY_MEMORY, WHY_SENSORS = range(7)
+MAX_JOINTS = 64          # the C loop's torque scratch
+
+_P, _I, _D, _LL = ctypes.c_void_p, ctypes.c_int, ctypes.c_double, ctypes.c_longlong
+
+
+class UrvmLoop(ctypes.Structure):
+    """Mirror of ``UrvmLoop`` in urvm_loop.c (same order; checked against its sizeof at load)."""
+    _fields_ = [("m", _P), ("d", _P),
+                ("n", _I), ("h", _I), ("free_base", _I), ("record_every", _I),
+                ("q_adr", _P), ("v_adr", _P), ("thr_act", _P), ("thr_adr", _P),
+                ("pilot_kind", _I), ("pilot_rows", _I), ("pilot", _P),
+                ("volt_kind", _I), ("hold", _I), ("with_u0", _I), ("current_known", _I),
+                ("ctl", _P), ("cmd", _P), ("volts", _P),
+                ("sense", _P), ("sensors", _P),
+                ("rec_state", _P), ("rec_input", _P), ("rec_diag", _P),
+                ("ndiag", _I), ("rec_cap", _I), ("nrec", _I),
+                ("tv", _P), ("last_wrench", _P), ("has_last_wrench", _I),
+                ("k", _LL), ("n_total", _LL), ("why", _I), ("code", _I),
+                ("work", _P), ("tau_out", _P)]
+
+
+_state = {"lib": None}
+
+
+def library():
+    """The native library with the loop symbols (raises urvm_mj.native.NativeUnavailable)."""
+    if _state["lib"] is not None:
+        return _state["lib"]
+    from ..native import NativeUnavailable, load
+    lib = load()
+    if not hasattr(lib, "urvm_loop_run"):
+        raise NativeUnavailable("the native library has no compiled closed loop (urvm_loop_* symbols): "
+                                "rebuild urvm-mj (pip install --force-reinstall --no-deps "
+                                "--no-build-isolation .)")
+    if lib.urvm_loop_abi() != ABI or lib.urvm_loop_struct_size() != ctypes.sizeof(UrvmLoop):
+        raise NativeUnavailable(f"the native closed loop has ABI {lib.urvm_loop_abi()} / record "
+                                f"{lib.urvm_loop_struct_size()} bytes, this module expects {ABI} / "
+                                f"{ctypes.sizeof(UrvmLoop)}: rebuild urvm-mj")
+    lib.urvm_loop_run.restype = _I
+    lib.urvm_loop_run.argtypes = (ctypes.POINTER(UrvmLoop), _LL, _I)
+    _state["lib"] = lib
+    return lib
+
+
+def _ints(x):
+    return np.ascontiguousarray(x, dtype=np.intc)
+
+
+def _doubles(x):
+    return np.ascontiguousarray(x, dtype=float)
+
+
+def pilot_buffer(tau, n, times):
+    """(kind, rows, buffer) of the pilot's torque profile for the C loop: the built-in families as
+    their parameters, a constant as one row, any other callable sampled at ``times`` (the plant's step
+    times, a table row per step). ``times`` is called only for a callable: fn() -> array."""
+    if tau is None:
+        return PILOT_ZERO, 0, np.zeros(1)
+    if type(tau) is PiecewiseTorque:
+        taus = np.asarray(tau.taus, dtype=float)
+        if taus.shape[1] != n:
+            raise ValueError(f"the pilot's PiecewiseTorque has {taus.shape[1]} torques per break, the plant "
+                             f"has {n} joints")
+        breaks = np.asarray(tau.breaks, dtype=float)
+        return PILOT_PIECEWISE, 0, _doubles(np.concatenate(((breaks.size,), breaks, taus.ravel())))
+    if type(tau) is SinusoidTorque:
+        a = np.asarray(tau.amplitude, dtype=float)
+        parts = [a, np.asarray(tau.frequency, dtype=float),
+                 np.zeros_like(a) if tau.phase is None else np.asarray(tau.phase, dtype=float),
+                 np.zeros_like(a) if tau.offset is None else np.asarray(tau.offset, dtype=float)]
+        try:
+            parts = [np.broadcast_to(p, (n,)) for p in parts]
+        except ValueError:
+            raise ValueError(f"the pilot's SinusoidTorque has {a.size} amplitudes, the plant has {n} "
+                             f"joints") from None
+        return PILOT_SINUSOID, 0, _doubles(np.concatenate(parts))
+    if not callable(tau):
+        row = np.asarray(tau, dtype=float).reshape(-1)
+        if row.size != n:
+            raise ValueError(f"tau (joint torques, N m) must have {n} entries, got {row.size}")
+        return PILOT_TABLE, 1, _doubles(row)
+    t = times()
+    table = np.empty((t.size, n))
+    for i, ti in enumerate(t):
+        table[i] = tau(float(ti))
+    return PILOT_TABLE, t.size, _doubles(table)
+
+
+class NativeLoop:
+    """One C loop over a Plant's (model, data): inputs, buffers and the controller handle."""
+
+    def __init__(self, plant, *, n_total, record_every, pilot, volt_kind=VOLT_HELD, ctl=None, ndiag=0,
+                 cmd=None, volts=None, hold=1, with_u0=True, current_known=False, sensors=None, tv=False):
+        self.lib = library()
+        n, h = plant.n_joints, plant.n_thrusters
+        if n > MAX_JOINTS:
+            raise ValueError(f"the compiled loop takes at most {MAX_JOINTS} joints, the plant has {n}")
+        m, d = plant.model, plant.data
+        self.plant = plant
+        self.keep = []                 # every buffer the C record points into
+        L = UrvmLoop()
+        L.m, L.d = m._address, d._address
+        L.n, L.h, L.free_base = n, h, int(plant.floating)
+        L.record_every = int(record_every)
+        L.q_adr, L.v_adr = self._ptr(_ints(plant.qpos_adr)), self._ptr(_ints(plant.dof_adr))
+        L.thr_act = self._ptr(_ints(plant.thruster_actuator_ids))
+        L.thr_adr = self._ptr(_ints(plant.thruster_act_adr))
+        L.pilot_kind, L.pilot_rows, pbuf = pilot
+        L.pilot = self._ptr(pbuf)
+        self.pilot_array = pbuf
+        L.volt_kind, L.hold = volt_kind, int(hold)
+        L.with_u0, L.current_known = int(with_u0), int(current_known)
+        L.ctl = ctl.value if ctl is not None else None
+        self.cmd = None
+        if volt_kind in (VOLT_WRENCH, VOLT_THRUST):     # the demand, editable between runs (env actions)
+            self.cmd = _doubles(np.zeros(6 if volt_kind == VOLT_WRENCH else h) if cmd is None else cmd).copy()
+            L.cmd = self._ptr(self.cmd)
+        self.volts = _doubles(np.zeros(h) if volts is None else np.array(volts, dtype=float).reshape(h))
+        L.volts = self._ptr(self.volts)
+        if sensors is not None:
+            fn, handle = sensors
+            L.sense, L.sensors = fn, handle
+        nrec = 0 if record_every <= 0 else n_total // record_every + 2
+        width = 1 + m.nq + m.nv + m.na
+        self.rec_state = np.zeros((nrec, width))
+        self.rec_input = np.zeros((nrec, n + h))
+        self.rec_diag = np.zeros((nrec, ndiag)) if ndiag else None
+        L.rec_state, L.rec_input = self._ptr(self.rec_state), self._ptr(self.rec_input)
+        L.rec_diag = self._ptr(self.rec_diag) if ndiag else None
+        L.ndiag, L.rec_cap, L.nrec = int(ndiag), nrec, 0
+        self.tv = np.zeros(6)
+        self.last_wrench = np.zeros(6)
+        L.tv = self._ptr(self.tv) if tv else None
+        L.last_wrench = self._ptr(self.last_wrench)
+        L.k, L.n_total = 0, int(n_total)
+        insize = 13 + 3 * n + h + 7
+        self.work = np.zeros(1 + m.nq + 2 * m.nv + m.na + 2 * insize)
+        L.work = self._ptr(self.work)
+        self.tau_out = np.zeros(max(n, 1))
+        L.tau_out = self._ptr(self.tau_out)
+        self.L = L
+        self._ref = ctypes.byref(L)
+
+    def _ptr(self, a):
+        self.keep.append(a)
+        return a.ctypes.data
+
+    @property
+    def k(self):
+        return int(self.L.k)
+
+    @property
+    def n_recorded(self):
+        return int(self.L.nrec)
+
+    def run(self, k_end, wrench_offset=0):
+        """Step up to index k_end (exclusive); returns WHY_* (WHY_OK when it got there)."""
+        return self.lib.urvm_loop_run(self._ref, int(k_end), int(wrench_offset))

@@ -1,0 +1,181 @@
+"""Self-contained closed-loop runs: a ``Scenario`` (everything that defines one run, plain data) ->
+``run`` -> an ``Outcome`` (status, message, series, wall time); ``run_many`` runs a list of them on
+threads. Each run builds its own Plant and StationKeeper and shares nothing mutable with the others,
+and the compiled loop releases the GIL, so the outcomes are the same bits whatever the thread count
+(tests/loop/test_batch.py) and two threads run ~2x as many loops as one on two cores
+(``urvm-mj bench control``).
+
+A run that diverges or raises is an Outcome with status "diverged" / "error" and the message, never
+an exception out of ``run_many``: a sweep keeps its other rows.
+"""
+import copy
+import os
+import threading
+import time
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, field
+from typing import Any, Optional
+
+from ..scenarios import THESIS_TORQUES
+from .closed_loop import closed_loop
+
+CASES = ("controlled", "released", "fixed")
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One closed-loop run (thesis 6.4 station keeping by default).
+
+    case: "controlled" (free vehicle, the station keeper drives the thrusters), "released" (free
+    vehicle, no thrusters) or "fixed" (welded vehicle: the pilot's ideal path).
+    initial: None or a dict of State fields (eta, nu, q, qd, omega, ua) set on the plant at t = 0.
+    desc: the controller's description (default: the thesis URVM ``estimated(estimate_scale,
+    added_mass_coriolis=False, thrusters=False)``, as the station-keeping experiment).
+    sensors: a ``urvm_mj.control.sensors`` model (copied per run) or None (perfect measurement).
+    mjcf: anything ``Plant`` takes (None: the shipped thesis vehicle).
+    series: "state" (cheap: state, inputs, controller diagnostics), "full" (``records.record`` per
+    sample: ee, coupling wrench, thrust) or None (no series; the final state only).
+    seed: carried into the outcome (and to seeded sensors), so a sweep's row can be replayed alone.
+    """
+    duration: float = 10.0
+    tau: Any = THESIS_TORQUES
+    current: Any = None
+    current_known: bool = True
+    initial: Optional[dict] = None
+    desc: Any = None
+    estimate_scale: float = 1.6
+    gains: Any = None
+    dofs: tuple = ("x", "y", "psi")
+    model: str = "aba"
+    inertia: str = "gains"
+    allocation: str = "even"
+    period: float = 0.001
+    voltage_limit: Optional[float] = None
+    thrust_limit: Any = None
+    sensors: Any = None
+    mjcf: Any = None
+    integrator: str = "rk4"
+    timestep: float = 0.001
+    case: str = "controlled"
+    record_every: int = 10
+    series: Optional[str] = "state"
+    backend: Optional[str] = None
+    seed: int = 0
+
+    def __post_init__(self):
+        if self.case not in CASES:
+            raise ValueError(f"Scenario.case must be one of {CASES}, got {self.case!r}")
+
+
+@dataclass
+class Outcome:
+    """What a run gave: status "ok" | "diverged" | "error", its message ("" when ok), the series
+    (dict of arrays, time first; {} when the run failed), the wall time and the scenario."""
+    status: str
+    message: str
+    series: dict
+    wall_s: float
+    scenario: Scenario = field(repr=False, default=None)
+    plant: Any = field(repr=False, default=None)
+    keeper: Any = field(repr=False, default=None)
+
+    @property
+    def ok(self):
+        return self.status == "ok"
+
+
+_templates = {}
+_templates_lock = threading.Lock()
+
+
+def _template_key(sc):
+    src = sc.mjcf
+    if not (src is None or isinstance(src, (str, os.PathLike))):
+        return None
+    return (None if src is None else str(src), sc.case, sc.integrator, float(sc.timestep))
+
+
+def build(sc):
+    """(plant, keeper or None) of a Scenario. Plants of the same source and options are deep copies of
+    one compiled template (an exact model copy: the same bits as compiling again, ~1 ms instead of a
+    compilation)."""
+    from ..control import SMCGains, StationKeeper
+    from ..plant import Plant
+    key = _template_key(sc)
+    opts = dict(fixed_base=sc.case == "fixed", thrusters=sc.case == "controlled", integrator=sc.integrator,
+                timestep=sc.timestep)
+    if key is None:
+        plant = Plant(sc.mjcf, **opts)
+    else:
+        with _templates_lock:
+            tpl = _templates.get(key)
+            if tpl is None:
+                tpl = _templates[key] = Plant(sc.mjcf, **opts)
+            plant = copy.deepcopy(tpl)
+    plant.set_current(sc.current)
+    if sc.initial:
+        plant.set_state(**sc.initial)
+    keeper = None
+    if sc.case == "controlled":
+        desc = sc.desc
+        if desc is None:
+            from ..model import URVM
+            desc = URVM.thesis().estimated(scale=sc.estimate_scale, added_mass_coriolis=False,
+                                           thrusters=False)
+        gains = SMCGains.thesis() if sc.gains is None else sc.gains
+        keeper = StationKeeper(desc, gains=gains, dofs=sc.dofs, model=sc.model, period=sc.period,
+                               allocation=sc.allocation, voltage_limit=sc.voltage_limit,
+                               thrust_limit=sc.thrust_limit, inertia=sc.inertia)
+    return plant, keeper
+
+
+def _sensors(sc):
+    if sc.sensors is None:
+        return None
+    s = copy.deepcopy(sc.sensors)
+    if hasattr(s, "reseed"):
+        s.reseed(sc.seed)
+    s.reset()
+    return s
+
+
+def run(sc, *, keep=False):
+    """Run one Scenario; never raises for what the run itself does (bad Scenario fields do raise).
+    keep: also return the plant and keeper in the Outcome (at their final state)."""
+    from ..plant import SimulationDiverged
+    t0 = time.perf_counter()
+    plant, keeper = build(sc)
+    try:
+        series = closed_loop(plant, sc.duration, sc.tau, keeper=keeper, current_known=sc.current_known,
+                             record_every=sc.record_every, series=sc.series, backend=sc.backend,
+                             sensors=_sensors(sc))
+        status, msg = "ok", ""
+    except SimulationDiverged as e:
+        series, status, msg = {}, "diverged", str(e)
+    except Exception as e:       # a row with its message: a sweep keeps going
+        series, status, msg = {}, "error", f"{type(e).__name__}: {e}"
+    out = Outcome(status, msg, series, time.perf_counter() - t0, scenario=sc)
+    if keep:
+        out.plant, out.keeper = plant, keeper
+    return out
+
+
+def run_many(scenarios, threads=None, *, callback=None):
+    """Outcomes of ``scenarios`` in their order, run on ``threads`` threads (default: one per core).
+    callback(i, outcome) is called as each finishes (from the worker thread)."""
+    scenarios = list(scenarios)
+    if threads is None:
+        threads = os.cpu_count() or 1
+    if not (isinstance(threads, int) and threads >= 1):
+        raise ValueError(f"run_many: threads must be a whole number >= 1, got {threads!r}")
+
+    def one(i):
+        o = run(scenarios[i])
+        if callback is not None:
+            callback(i, o)
+        return o
+
+    if threads == 1 or len(scenarios) <= 1:
+        return [one(i) for i in range(len(scenarios))]
+    with ThreadPoolExecutor(max_workers=min(threads, len(scenarios))) as pool:
+        return list(pool.map(one, range(len(scenarios))))

@@ -1,0 +1,224 @@
+/* The closed loop without Python per step (urvm_mj.loop): plant steps (mj_step with the urvm.hydro
+ * plugin, guarded as urvm_step_n guards them), the pilot's joint torques (a table sampled at the plant
+ * steps, or the built-in profile families of urvm_mj.scenarios), the thruster voltages from a
+ * compiled station keeper (urvm_control.c) at its period with a zero-order hold, or from its
+ * low-level driver alone (a wrench or a thrust demand), and the raw samples a run records.
+ *
+ * It does what urvm_mj.experiments.station_keeping.run_case does per step, in its order:
+ *   t = d->time; tau = pilot(t); volts = keeper(Measurement(t, eta, nu, q, qd, tau, Omega, current));
+ *   record every record_every steps (and the last); step with (tau, volts) unless it was the last.
+ * The Measurement is built here from qpos/qvel exactly as urvm_mj.state.free_joint_to_fossen builds
+ * it (same operations in the same order); a known current is the one the plugin applies at t.
+ *
+ * One UrvmLoop per run: runs share nothing (their own mjData, controller and buffers), so K loops
+ * stepped on any number of threads give the bits of each run alone. */
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include <mujoco/mujoco.h>
+
+#define LOOP_ABI 1
+#define LOOP_STATE_BOUND 1e10
+
+/* urvm_hydro.c */
+int urvm_instance(const mjModel* m);
+int urvm_step_guarded(const mjModel* m, mjData* d, int inst, mjtNum* last, int* why);
+int urvm_current_at(const mjModel* m, mjData* d, double t, double* out);
+/* urvm_control.c */
+int urvm_ctl_call(void* handle, const double* in, double* volts, int* updated);
+int urvm_ctl_drive(void* handle, double t, const double* eta, const double* nu, const double* omega,
+                   const double* cmd, int is_wrench, int with_u0, double* volts);
+int urvm_ctl_due(const void* handle, double t);
+const double* urvm_ctl_diag(const void* handle);
+
+enum { PILOT_ZERO = 0, PILOT_TABLE = 1, PILOT_PIECEWISE = 2, PILOT_SINUSOID = 3 };
+enum { VOLT_HELD = 0, VOLT_KEEPER = 1, VOLT_WRENCH = 2, VOLT_THRUST = 3 };
+enum { WHY_OK = 0, WHY_DIVERGED = 1, WHY_CURRENT = 2, WHY_CONTROLLER = 3, WHY_VOLTAGE = 4, WHY_MEMORY = 5,
+       WHY_SENSORS = 6 };
+
+typedef int (*urvm_sense_fn)(void* sensors, double t, const double* truth, double* measured, int size);
+
+/* The layout urvm_mj/loop/native.py mirrors with ctypes (keep the two in the same order). */
+typedef struct {
+  const mjModel* m;
+  mjData* d;
+  int n, h, free_base, record_every;
+  const int *q_adr, *v_adr, *thr_act, *thr_adr;
+  /* pilot: table rows of n per step index; piecewise [nb, breaks nb, taus (nb + 1) x n]; sinusoid
+   * [amplitude n, frequency n, phase n, offset n] */
+  int pilot_kind, pilot_rows;
+  const double* pilot;
+  /* voltages: held `volts`; the keeper `ctl`; or ctl's driver on `cmd` (6 or h) every `hold` steps */
+  int volt_kind, hold, with_u0, current_known;
+  void* ctl;
+  const double* cmd;
+  double* volts;                 /* h: in the held / last voltages, out the last ones */
+  /* sensors (optional): measured = sense(sensors, t, truth) at the keeper's updates */
+  urvm_sense_fn sense;
+  void* sensors;
+  /* records (record_every > 0): rec_state rows [t, qpos, qvel, act], rec_input rows [tau n, volts h],
+   * rec_diag rows of ndiag (keeper), at most rec_cap rows */
+  double *rec_state, *rec_input, *rec_diag;
+  int ndiag, rec_cap, nrec;
+  double* tv;                    /* 6, accumulated |wrench_cmd change| over the updates (keeper) */
+  double* last_wrench;           /* 6 */
+  int has_last_wrench;
+  /* progress */
+  long long k, n_total;          /* next step index; the index of the last sample (no step after it) */
+  int why, code;                 /* the failure (WHY_*) and the controller's code */
+  double* work;                  /* 1 + nq + 2 nv + na + 2 * input size doubles, owned by the caller */
+  double* tau_out;               /* n or NULL: the pilot's torques at the time the run stopped at */
+} UrvmLoop;
+
+int urvm_loop_abi(void) { return LOOP_ABI; }
+int urvm_loop_struct_size(void) { return (int)sizeof(UrvmLoop); }
+
+/* urvm_mj.state.free_joint_to_fossen for one state, operation for operation */
+static void fossen(const double* qpos, const double* qvel, double eta[6], double nu[6]) {
+  double w = qpos[3], x = qpos[4], y = qpos[5], z = qpos[6];
+  double v0 = qvel[0], v1 = qvel[1], v2 = qvel[2];
+  double nrm = sqrt(w*w + x*x + y*y + z*z);
+  w = w/nrm; x = x/nrm; y = y/nrm; z = z/nrm;
+  double R00 = 1 - 2*(y*y + z*z), R01 = 2*(x*y - z*w), R02 = 2*(x*z + y*w);
+  double R10 = 2*(x*y + z*w), R11 = 1 - 2*(x*x + z*z), R12 = 2*(y*z - x*w);
+  double R20 = 2*(x*z - y*w), R21 = 2*(y*z + x*w), R22 = 1 - 2*(x*x + y*y);
+  nu[0] = R00*v0 + R10*v1 + R20*v2;
+  nu[1] = R01*v0 + R11*v1 + R21*v2;
+  nu[2] = R02*v0 + R12*v1 + R22*v2;
+  nu[3] = qvel[3]; nu[4] = qvel[4]; nu[5] = qvel[5];
+  double c = hypot(R00, R10);
+  double theta = atan2(-R20, c);
+  double psi = c < 1e-15 ? 0.0 : atan2(R10, R00);      /* urvm_mj.state.GIMBAL_LOCK */
+  double sp = sin(psi), cp = cos(psi);
+  double phi = atan2(sp*R02 - cp*R12, cp*R11 - sp*R01);
+  eta[0] = qpos[0]; eta[1] = qpos[1]; eta[2] = qpos[2];
+  eta[3] = phi; eta[4] = theta; eta[5] = psi;
+}
+
+static void pilot(const UrvmLoop* L, double t, long long k, double* tau) {
+  int n = L->n;
+  const double* P = L->pilot;
+  switch (L->pilot_kind) {
+    case PILOT_TABLE: {
+      long long r = k < L->pilot_rows ? k : L->pilot_rows - 1;
+      memcpy(tau, P + (size_t)r*n, (size_t)n*sizeof(double));
+      return;
+    }
+    case PILOT_PIECEWISE: {          /* PiecewiseTorque: taus[#breaks < t] (searchsorted side left) */
+      int nb = (int)P[0], i = 0;
+      while (i < nb && P[1 + i] < t) i++;
+      memcpy(tau, P + 1 + nb + (size_t)i*n, (size_t)n*sizeof(double));
+      return;
+    }
+    case PILOT_SINUSOID: {           /* SinusoidTorque: off + a sin(2 pi f t + phase) */
+      const double pi = 3.14159265358979323846;
+      for (int j = 0; j < n; j++) tau[j] = P[3*n + j] + P[j]*sin(2*pi*P[n + j]*t + P[2*n + j]);
+      return;
+    }
+    default:
+      for (int j = 0; j < n; j++) tau[j] = 0.0;
+  }
+}
+
+/* The keeper's measurement input [t, eta 6, nu 6, q n, qd n, tau n, Omega h, has_current, v_f, a_f] */
+static int measure(UrvmLoop* L, double t, const double* tau, double* in) {
+  const mjModel* m = L->m;
+  mjData* d = L->d;
+  int n = L->n, h = L->h;
+  in[0] = t;
+  if (L->free_base) fossen(d->qpos, d->qvel, in + 1, in + 7);
+  else for (int i = 1; i < 13; i++) in[i] = 0.0;
+  double *q = in + 13, *qd = q + n, *tq = qd + n, *om = tq + n, *cur = om + h;
+  for (int j = 0; j < n; j++) { q[j] = d->qpos[L->q_adr[j]]; qd[j] = d->qvel[L->v_adr[j]]; tq[j] = tau[j]; }
+  for (int j = 0; j < h; j++) om[j] = d->act[L->thr_adr[j]];
+  cur[0] = 0.0;
+  for (int i = 1; i < 7; i++) cur[i] = 0.0;
+  if (L->current_known) {
+    cur[0] = 1.0;
+    if (urvm_current_at(m, d, t, cur + 1) > 0) return WHY_CURRENT;
+  }
+  return WHY_OK;
+}
+
+static int voltages(UrvmLoop* L, double t, const double* tau, double* in, double* sensed) {
+  int h = L->h;
+  int size = 13 + 3*L->n + h;
+  if (L->volt_kind == VOLT_KEEPER) {
+    int why = measure(L, t, tau, in);
+    if (why) return why;
+    const double* use = in;
+    if (L->sense && urvm_ctl_due(L->ctl, t)) {
+      memcpy(sensed, in, (size_t)(size + 7)*sizeof(double));
+      if (L->sense(L->sensors, t, in + 1, sensed + 1, size - 1)) return WHY_SENSORS;
+      use = sensed;
+    } else if (L->sense) {
+      return WHY_OK;              /* held: the keeper would not recompute; its voltages stand */
+    }
+    int updated = 0;
+    int rc = urvm_ctl_call(L->ctl, use, L->volts, &updated);
+    if (rc) { L->code = rc; return WHY_CONTROLLER; }
+    return WHY_OK;
+  }
+  if (L->volt_kind == VOLT_WRENCH || L->volt_kind == VOLT_THRUST) {
+    if (L->k % L->hold) return WHY_OK;
+    int why = measure(L, t, tau, in);
+    if (why) return why;
+    int rc = urvm_ctl_drive(L->ctl, t, in + 1, in + 7, in + 13 + 3*L->n, L->cmd, L->volt_kind == VOLT_WRENCH,
+                            L->with_u0, L->volts);
+    if (rc) { L->code = rc; return WHY_CONTROLLER; }
+  }
+  return WHY_OK;
+}
+
+/* Steps the loop from index L->k up to (not including) k_end; an index <= n_total records when due,
+ * an index < n_total steps. Returns WHY_OK, or the failure (L->why; L->k is then the failed index and
+ * the plant is at its state at that index). The GIL is released by ctypes around this call. */
+int urvm_loop_run(UrvmLoop* L, long long k_end, int wrench_offset) {
+  const mjModel* m = L->m;
+  mjData* d = L->d;
+  int n = L->n, h = L->h, nq = m->nq, nv = m->nv, na = m->na;
+  int inst = urvm_instance(m);
+  int insize = 13 + 3*n + h + 7;
+  double* last = L->work;
+  double* in = last + 1 + nq + 2*nv + na;
+  double* sensed = in + insize;
+  double tau[64];
+  if (n > 64) { L->why = WHY_MEMORY; return L->why; }
+  L->why = WHY_OK;
+  for (; L->k < k_end; L->k++) {
+    long long k = L->k;
+    double t = d->time;
+    pilot(L, t, k, tau);
+    int why = voltages(L, t, tau, in, sensed);
+    if (why) { L->why = why; return why; }
+    if (L->volt_kind == VOLT_KEEPER && L->tv) {      /* StationKeeper.last["wrench_cmd"] of this step */
+      const double* w = urvm_ctl_diag(L->ctl) + wrench_offset;
+      if (L->has_last_wrench)
+        for (int i = 0; i < 6; i++) L->tv[i] += fabs(w[i] - L->last_wrench[i]);
+      memcpy(L->last_wrench, w, 6*sizeof(double));
+      L->has_last_wrench = 1;
+    }
+    for (int j = 0; j < h; j++)
+      if (!(fabs(L->volts[j]) <= LOOP_STATE_BOUND)) { L->why = WHY_VOLTAGE; L->code = j; return L->why; }
+    if (L->record_every > 0 && (k % L->record_every == 0 || k == L->n_total) && L->nrec < L->rec_cap) {
+      double* r = L->rec_state + (size_t)L->nrec*(1 + nq + nv + na);
+      r[0] = t;
+      memcpy(r + 1, d->qpos, (size_t)nq*sizeof(double));
+      memcpy(r + 1 + nq, d->qvel, (size_t)nv*sizeof(double));
+      memcpy(r + 1 + nq + nv, d->act, (size_t)na*sizeof(double));
+      double* u = L->rec_input + (size_t)L->nrec*(n + h);
+      memcpy(u, tau, (size_t)n*sizeof(double));
+      memcpy(u + n, L->volts, (size_t)h*sizeof(double));
+      if (L->rec_diag && L->ctl)
+        memcpy(L->rec_diag + (size_t)L->nrec*L->ndiag, urvm_ctl_diag(L->ctl), (size_t)L->ndiag*sizeof(double));
+      L->nrec++;
+    }
+    if (k >= L->n_total) continue;
+    for (int j = 0; j < n; j++) d->qfrc_applied[L->v_adr[j]] = tau[j];
+    for (int j = 0; j < h; j++) d->ctrl[L->thr_act[j]] = L->volts[j];
+    if (!urvm_step_guarded(m, d, inst, last, &why)) { L->why = why == 2 ? WHY_CURRENT : WHY_DIVERGED; return L->why; }
+  }
+  if (L->tau_out) pilot(L, d->time, L->k, L->tau_out);
+  return WHY_OK;
+}
