@@ -191,3 +191,14 @@ def test_compiled_loop_equals_the_all_python_loop_over_10_s(study, integrator):
                                    series="state")
     for key in ("eta", "nu", "q", "qd", "omega", "voltage", "s", "f_hat", "wrench_cmd"):
         assert rel(out["native"][key], out["python"][key]) <= 1e-9, key
+
+
+def test_a_non_finite_state_is_refused_as_the_python_loop_refuses_it():
+    errors = {}
+    for backend in ("native", "python"):
+        plant = Plant()
+        plant.data.qvel[6] = np.nan      # a joint rate: what a broken encoder driver might write
+        with pytest.raises(ValueError) as e:
+            closed_loop(plant, 0.1, THESIS_TORQUES, keeper=StationKeeper(desc()), backend=backend)
+        errors[backend] = str(e.value)
+    assert errors["native"] == errors["python"] and "qd is not finite" in errors["native"]

@@ -217,6 +217,7 @@ def raise_failure(plant, loop, why, *, keeper=None, drive=None, current_known=Fa
         raise SimulationDiverged(plant.time + plant.timestep, plant.state,
                                  f"non-finite accelerations or state, a singular mass matrix, or |qpos|, "
                                  f"|qvel| or |act| > {native.state_bound():g}")
+    # the Measurement the Python loop forms here (it raises, naming the field, for a non-finite one)
     meas = Measurement.from_plant(plant, tau=tau, current=plant.current if current_known else None)
     if why == cl.WHY_CONTROLLER and keeper is not None:
         keeper.compiled.raise_for(int(loop.L.code), meas)

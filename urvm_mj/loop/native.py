@@ -11,7 +11,7 @@ from ..scenarios import PiecewiseTorque, SinusoidTorque
 ABI = 1
 PILOT_ZERO, PILOT_TABLE, PILOT_PIECEWISE, PILOT_SINUSOID = range(4)
 VOLT_HELD, VOLT_KEEPER, VOLT_WRENCH, VOLT_THRUST = range(4)
-WHY_OK, WHY_DIVERGED, WHY_CURRENT, WHY_CONTROLLER, WHY_VOLTAGE, WHY_MEMORY, WHY_SENSORS = range(7)
+WHY_OK, WHY_DIVERGED, WHY_CURRENT, WHY_CONTROLLER, WHY_VOLTAGE, WHY_MEMORY, WHY_SENSORS, WHY_MEASUREMENT = range(8)
 MAX_JOINTS = 64          # the C loop's torque scratch
 
 _P, _I, _D, _LL = ctypes.c_void_p, ctypes.c_int, ctypes.c_double, ctypes.c_longlong
@@ -148,7 +148,7 @@ class NativeLoop:
         L.last_wrench = self._ptr(self.last_wrench)
         L.k, L.n_total = 0, int(n_total)
         insize = 13 + 3 * n + h + 7
-        self.work = np.zeros(1 + m.nq + 2 * m.nv + m.na + 2 * insize)
+        self.work = np.zeros(1 + m.nq + 2 * m.nv + m.na + 2 * (insize + 12 + 2 * n + h))
         L.work = self._ptr(self.work)
         self.tau_out = np.zeros(max(n, 1))
         L.tau_out = self._ptr(self.tau_out)

@@ -35,7 +35,7 @@ const double* urvm_ctl_diag(const void* handle);
 enum { PILOT_ZERO = 0, PILOT_TABLE = 1, PILOT_PIECEWISE = 2, PILOT_SINUSOID = 3 };
 enum { VOLT_HELD = 0, VOLT_KEEPER = 1, VOLT_WRENCH = 2, VOLT_THRUST = 3 };
 enum { WHY_OK = 0, WHY_DIVERGED = 1, WHY_CURRENT = 2, WHY_CONTROLLER = 3, WHY_VOLTAGE = 4, WHY_MEMORY = 5,
-       WHY_SENSORS = 6 };
+       WHY_SENSORS = 6, WHY_MEASUREMENT = 7 };
 
 typedef int (*urvm_sense_fn)(void* sensors, double t, const double* truth, double* measured, int size);
 
@@ -67,7 +67,7 @@ typedef struct {
   /* progress */
   long long k, n_total;          /* next step index; the index of the last sample (no step after it) */
   int why, code;                 /* the failure (WHY_*) and the controller's code */
-  double* work;                  /* 1 + nq + 2 nv + na + 2 * input size doubles, owned by the caller */
+  double* work;                  /* 1 + nq + 2 nv + na + 2 (input size + 12 + 2 n + h) doubles, caller's */
   double* tau_out;               /* n or NULL: the pilot's torques at the time the run stopped at */
 } UrvmLoop;
 
@@ -138,22 +138,31 @@ static int measure(UrvmLoop* L, double t, const double* tau, double* in) {
     cur[0] = 1.0;
     if (urvm_current_at(m, d, t, cur + 1) > 0) return WHY_CURRENT;
   }
+  /* a Measurement holds finite numbers only (Python refuses one naming the field) */
+  for (int i = 0; i < 13 + 3*n + h + 7; i++) if (!isfinite(in[i])) return WHY_MEASUREMENT;
   return WHY_OK;
 }
 
 static int voltages(UrvmLoop* L, double t, const double* tau, double* in, double* sensed) {
-  int h = L->h;
-  int size = 13 + 3*L->n + h;
+  int n = L->n, h = L->h;
+  int insize = 13 + 3*n + h + 7, nt = 12 + 2*n + h;
   if (L->volt_kind == VOLT_KEEPER) {
     int why = measure(L, t, tau, in);
     if (why) return why;
     const double* use = in;
-    if (L->sense && urvm_ctl_due(L->ctl, t)) {
-      memcpy(sensed, in, (size_t)(size + 7)*sizeof(double));
-      if (L->sense(L->sensors, t, in + 1, sensed + 1, size - 1)) return WHY_SENSORS;
+    if (L->sense) {
+      if (!urvm_ctl_due(L->ctl, t)) return WHY_OK;   /* held: the keeper would not recompute */
+      /* the sensors see the truth [eta, nu, q, qd, Omega] (the commanded tau and the current are not
+       * measured by them) and give what the keeper sees instead */
+      double* truth = sensed + insize;
+      double* meas = truth + nt;
+      memcpy(truth, in + 1, (size_t)(12 + 2*n)*sizeof(double));
+      memcpy(truth + 12 + 2*n, in + 13 + 3*n, (size_t)h*sizeof(double));
+      if (L->sense(L->sensors, t, truth, meas, nt)) return WHY_SENSORS;
+      memcpy(sensed, in, (size_t)insize*sizeof(double));
+      memcpy(sensed + 1, meas, (size_t)(12 + 2*n)*sizeof(double));
+      memcpy(sensed + 13 + 3*n, meas + 12 + 2*n, (size_t)h*sizeof(double));
       use = sensed;
-    } else if (L->sense) {
-      return WHY_OK;              /* held: the keeper would not recompute; its voltages stand */
     }
     int updated = 0;
     int rc = urvm_ctl_call(L->ctl, use, L->volts, &updated);
