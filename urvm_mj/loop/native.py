@@ -11,7 +11,8 @@ from ..scenarios import PiecewiseTorque, SinusoidTorque
 ABI = 1
 PILOT_ZERO, PILOT_TABLE, PILOT_PIECEWISE, PILOT_SINUSOID = range(4)
 VOLT_HELD, VOLT_KEEPER, VOLT_WRENCH, VOLT_THRUST = range(4)
-WHY_OK, WHY_DIVERGED, WHY_CURRENT, WHY_CONTROLLER, WHY_VOLTAGE, WHY_MEMORY, WHY_SENSORS, WHY_MEASUREMENT = range(8)
+(WHY_OK, WHY_DIVERGED, WHY_CURRENT, WHY_CONTROLLER, WHY_VOLTAGE, WHY_MEMORY, WHY_SENSORS,
+ WHY_MEASUREMENT) = range(8)
 MAX_JOINTS = 64          # the C loop's torque scratch
 
 _P, _I, _D, _LL = ctypes.c_void_p, ctypes.c_int, ctypes.c_double, ctypes.c_longlong
