@@ -43,7 +43,7 @@ DOORS = {   # node -> the nodes it may import
     "scenarios": FOUNDATION,
     "experiments": LAWS | {"plant", "model", "control", "records", "scenarios", "viz", "loop"},
     "viz": LAWS | {"plant", "records"},
-    "loop": LAWS | {"plant", "model", "control", "native", "records", "scenarios"},   # the compiled closed loop
+    "loop": LAWS | {"plant", "model", "control", "native", "records", "scenarios"},   # the compiled loop
     "env": LAWS | {"plant", "model", "control", "scenarios", "loop", "native"},
     "studies": LAWS | {"plant", "model", "control", "loop", "records", "scenarios", "native"},
     "bench": ANY,

@@ -5,11 +5,14 @@
 Logged in bulk with ``send_columns`` on the ``sim_time`` duration timeline. Derived lines:
 ``minus_boundary_layer`` (the lower boundary layer, -Phi), ``residual_wrench`` (coupling_wrench +
 wrench_delivered: what the thrusters leave of the arm's disturbance) and ``ee_error``
-(|ee - ee_ideal|, unless the case has its own) where the case has what they need.
+(|ee - ee_ideal|, unless the case has its own) where the case has what they need. The Euler angles
+of ``eta`` and ``error_body`` are drawn continuous (``urvm_mj.records.Unwrap``; the .npz keeps them
+wrapped).
 """
 import numpy as np
 import rerun as rr
 
+from ..records import Unwrap
 from .scene import part
 
 TIMELINE = "sim_time"
@@ -116,6 +119,7 @@ class SeriesLogger:
         self.case, self.names, self.color_offset = case, names, color_offset
         self._styled = set()
         self.entities = []
+        self._unwrap = Unwrap()   # eta / error_body angles drawn continuous across slices
 
     def _entities(self, name, width):
         if width == 1:
@@ -129,6 +133,7 @@ class SeriesLogger:
     def log(self, rec, index, arrays):
         """``arrays``: name -> (n x width) for the n samples of ``index`` (a TimeColumn)."""
         for name, a in arrays.items():
+            a = self._unwrap(name, a)
             for j, (path, lab) in enumerate(self._entities(name, a.shape[1])):
                 if path not in self._styled:
                     color = line_color(name, j, self.color_offset)

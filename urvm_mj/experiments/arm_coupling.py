@@ -3,7 +3,7 @@ torques on a welded vehicle (the ideal path) and on a released one (no thrusters
 import numpy as np
 
 from ..plant import Plant
-from ..records import ExperimentResult
+from ..records import ExperimentResult, unwrapped
 from ..scenarios import THESIS_TORQUES
 from .run_loop import simulate as run
 
@@ -35,8 +35,7 @@ def mobile_base(*, mjcf=None, tau=THESIS_TORQUES, duration=10.0, integrator="rk4
     plant = Plant(mjcf, thrusters=False, integrator=integrator, timestep=timestep)
     rel = run(plant, duration, tau=tau, record_every=record_every, progress=progress, label="released")
     dev = np.linalg.norm(rel["ee"] - ideal["ee"], axis=1)
-    eta = rel["eta"].copy()
-    eta[:, 5] = np.unwrap(eta[:, 5])   # heading through +/-pi: report the angle turned
+    eta = unwrapped("eta", rel["eta"])   # angles through +/-pi: report the angle turned
     metrics = {
         "max_abs_x_m": float(np.max(np.abs(eta[:, 0]))),
         "max_abs_y_m": float(np.max(np.abs(eta[:, 1]))),
@@ -83,8 +82,7 @@ def figures_mobile(result, folder, plt):
     ax[0].set_title("Fig 5.4-5.5 coupling wrench on the vehicle (body frame)"); ax[2].set_xlabel("t (s)")
     fig.tight_layout(); fig.savefig(folder / "fig5_4-5_5_coupling.png", dpi=110); plt.close(fig)
     fig, ax = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
-    eta = c["eta"].copy()
-    eta[:, 5] = np.unwrap(eta[:, 5])
+    eta = unwrapped("eta", c["eta"])
     ax[0].plot(t, eta[:, [0, 1, 5]]); ax[0].legend(["x (m)", "y (m)", "psi (rad, unwrapped)"])
     ax[1].plot(t, c["nu"][:, [0, 1, 5]]); ax[1].legend(["u (m/s)", "v (m/s)", "r (rad/s)"])
     ax[1].set_xlabel("t (s)")

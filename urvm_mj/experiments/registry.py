@@ -35,6 +35,12 @@ _ENTRIES = [
           "(6.4, Fig 6.12-6.24)", "urvm_mj.experiments.station_keeping", "simulate", "figures"),
     Entry("comparative", "ABA vs Newton-Euler sliding-mode controllers under a 1 m/s, 0.2 s current pulse "
           "(6.5, Fig 6.25-6.26)", "urvm_mj.experiments.comparative", "simulate", "figures"),
+    Entry("ee-tracking", "end effector on a circle/line through a current pulse: decentralized (thesis SMC + "
+          "joint PD) vs centralized SMC of vehicle and arm (App. F, 7.4.2)",
+          "urvm_mj.experiments.ee_tracking", "simulate", "figures"),
+    Entry("pool-replay", "BlueROV2 + Alpha 5 free-floating in the Hinsdale 2023 pool trials: measured joint "
+          "angles replayed, roll and pitch against the IMU (--trial DIR/ID ...)",
+          "urvm_mj.experiments.pool_replay", "simulate", "figures"),
 ]
 
 EXPERIMENTS = {e.name: e for e in _ENTRIES}

@@ -12,7 +12,7 @@ from ..control import SMCGains, StationKeeper, dof_index
 from ..hydro import as_current
 from ..loop import closed_loop
 from ..plant import Plant
-from ..records import ExperimentResult
+from ..records import ExperimentResult, unwrapped
 from ..scenarios import THESIS_TORQUES
 from .options import steps
 from .progress import Progress
@@ -52,12 +52,16 @@ def _after_reaching(t, s, boundary_layer):
 def control_metrics(ctrl, free, ideal, dofs):
     """Headline numbers of a controlled run against the released one and the ideal path."""
     m = {}
+    # the excursion of an angle is that of the continuous heading: a released vehicle that turns a
+    # full circle has a wrapped error of at most pi, but it turned 2 pi (records.unwrapped)
+    err_c = unwrapped("error_body", ctrl["error_body"])
+    err_r = None if free is None else unwrapped("error_body", free["error_body"])
     for j, d in enumerate(dofs):
         col = dof_index(d)
-        e_c = float(np.max(np.abs(ctrl["error_body"][:, col])))
+        e_c = float(np.max(np.abs(err_c[:, col])))
         m[f"max_abs_error_{d}_controlled"] = e_c
         if free is not None:
-            e_r = float(np.max(np.abs(free["error_body"][:, col])))
+            e_r = float(np.max(np.abs(err_r[:, col])))
             m[f"max_abs_error_{d}_released"] = e_r
             m[f"error_ratio_{d}_released_over_controlled"] = e_r / e_c if e_c > 0 else float("inf")
         t_r, tail = _after_reaching(ctrl["t"], ctrl["s"][:, j], ctrl["boundary_layer"][:, j])
@@ -132,7 +136,7 @@ def simulate(tau=THESIS_TORQUES, current=None, duration=10.0, *, mjcf=None, gain
         metrics.update(control_metrics(out["controlled"], out.get("released"), ideal, dofs))
     elif "released" in out:
         for d in dofs:
-            err = out["released"]["error_body"][:, dof_index(d)]
+            err = unwrapped("error_body", out["released"]["error_body"])[:, dof_index(d)]
             metrics[f"max_abs_error_{d}_released"] = float(np.max(np.abs(err)))
     info = {"dofs": list(dofs), "model": model, "gains": repr(gains)}
     free = plant if keeper is not None else Plant(mjcf, timestep=timestep)   # a free vehicle, for replay
@@ -148,7 +152,6 @@ def _save(fig, folder, name, plt):
 
 
 def figures(result, folder, plt):
-    from ..records import unwrapped  # angles drawn continuous (the .npz keeps them wrapped)
     cases = result.cases
     dofs = result.info.get("dofs", ["x", "y", "psi"])
     fig, ax = plt.subplots(figsize=(5.5, 5.5))

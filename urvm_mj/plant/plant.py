@@ -26,6 +26,7 @@ from ..hydro import as_current, coriolis_wrench
 from ..hydro.current import checked
 from ..model.mjcf_read import descends
 from ..model.spatial import rigid_inertia as spatial_inertia
+from ..spatial3 import cross
 from ..state import State, euler_to_quat, free_joint_to_fossen, quat_to_rotation
 from ..thrusters import thruster_map
 from . import backends
@@ -504,7 +505,7 @@ class Plant:
             R = quat_to_rotation(d.qpos[3:7])
             v = R.T @ d.qvel[:3]
             w = d.qvel[3:6]
-            nu_dot = np.concatenate((R.T @ d.qacc[:3] - np.cross(w, v), d.qacc[3:6]))
+            nu_dot = np.concatenate((R.T @ d.qacc[:3] - cross(w, v), d.qacc[3:6]))
         else:
             nu_dot = np.zeros(6)
         return Accelerations(nu_dot=nu_dot, qdd=d.qacc[self._v_adr].copy(),
@@ -582,7 +583,7 @@ class Plant:
             M = self._rigid[b]
             f = M @ acc - coriolis_wrench(M, nu)
             fg = m.body_mass[b] * (R.T @ g)
-            f = f - np.concatenate((fg, np.cross(m.body_ipos[b], fg)))
+            f = f - np.concatenate((fg, cross(m.body_ipos[b], fg)))
             bh = self._hydro_of.get(b)
             if bh is not None:
                 _, terms = self.layer.body_terms(m, d, bh, R, J)
@@ -593,5 +594,5 @@ class Plant:
             R0i = R0.T @ R
             p = R0.T @ (d.xpos[b] - d.xipos[vb])
             fl = R0i @ f[:3]
-            total += np.concatenate((fl, R0i @ f[3:] + np.cross(p, fl)))
+            total += np.concatenate((fl, R0i @ f[3:] + cross(p, fl)))
         return -total
