@@ -120,7 +120,8 @@ def _compiled(plant, n, tau, keeper, current_known, record_every, series, progre
             why = loop.run(min(loop.k + CHUNK, n + 1), woff)
             progress.update(min(loop.k, n))
             if why:
-                raise_failure(plant, loop, why, keeper=keeper, drive=drive, current_known=current_known)
+                raise_failure(plant, loop, why, keeper=keeper, drive=drive, current_known=current_known,
+                              sensors=sensors)
     finally:
         if keeping:
             nk.end_loop(keeper, updated=loop.k > 0)
@@ -197,7 +198,7 @@ def _set_raw(plant, t, qpos, qvel, act):
     d.qpos[:], d.qvel[:], d.act[:] = qpos, qvel, act
 
 
-def raise_failure(plant, loop, why, *, keeper=None, drive=None, current_known=False):
+def raise_failure(plant, loop, why, *, keeper=None, drive=None, current_known=False, sensors=None):
     """Raise the exception the Python loop raises for the C loop's failure ``why`` (a WHY_* code),
     the plant left (and evaluated) at its state before the failing step."""
     from .. import native
@@ -227,6 +228,9 @@ def raise_failure(plant, loop, why, *, keeper=None, drive=None, current_known=Fa
     if why == cl.WHY_VOLTAGE:
         raise ValueError(f"StationKeeper: non-finite voltages {loop.volts.tolist()} at t = {meas.t} s")
     if why == cl.WHY_SENSORS:
+        if sensors is not None:     # the Python twin says what is wrong (size, time), in its words
+            truth = np.concatenate((meas.eta, meas.nu, meas.q, meas.qd, meas.omega))
+            sensors.apply(meas.t, truth)
         raise ValueError(f"closed_loop: the sensors failed at t = {meas.t} s")
     raise RuntimeError(f"closed_loop: the compiled loop failed (code {why}) at t = {plant.time} s")
 
