@@ -16,6 +16,7 @@ import os
 if "MUJOCO_GL" not in os.environ and not os.environ.get("DISPLAY"):
     os.environ["MUJOCO_GL"] = "egl"   # headless: render offscreen instead of failing on GLFW
 
+from .ee_tracking import EETracking, ee_tracking  # noqa: E402
 from .limits import TORQUE_LIMIT, VOLTAGE_LIMIT, steady_thrust, wrench_bounds  # noqa: E402
 from .physics import URVMPhysics  # noqa: E402
 from .tasks import (  # noqa: E402
@@ -34,6 +35,7 @@ _FACTORIES = {
     "station_keeping": station_keeping,
     "station_keeping_wrench": station_keeping_wrench,
     "reach": reach,
+    "ee_tracking": ee_tracking,
 }
 TASKS = tuple(_FACTORIES)
 
@@ -51,4 +53,5 @@ def load(task_name, *, task_kwargs=None, environment_kwargs=None):
 
 __all__ = ["TASKS", "load", "URVMPhysics", "StationKeeping", "StationKeepingWrench", "Reach",
            "station_keeping", "station_keeping_wrench", "reach", "measurements", "CONTROL_TIMESTEP",
-           "DEFAULT_TIME_LIMIT", "VOLTAGE_LIMIT", "TORQUE_LIMIT", "steady_thrust", "wrench_bounds"]
+           "DEFAULT_TIME_LIMIT", "VOLTAGE_LIMIT", "TORQUE_LIMIT", "steady_thrust", "wrench_bounds",
+           "EETracking", "ee_tracking"]

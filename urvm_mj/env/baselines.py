@@ -21,6 +21,7 @@ import json
 import numpy as np
 
 from . import load
+from .ee_tracking import CentralizedPolicy
 
 
 def zero_policy(environment):
@@ -61,7 +62,7 @@ class SMCPolicy:
         return np.clip(w, self.spec.minimum, self.spec.maximum)
 
 
-POLICIES = {"zero": zero_policy, "smc": SMCPolicy}
+POLICIES = {"zero": zero_policy, "smc": SMCPolicy, "centralized": CentralizedPolicy}   # ee_tracking's
 
 
 def episode_return(environment, policy):
