@@ -1,4 +1,5 @@
-"""The ``urvm-mj`` command: ``urvm-mj experiment NAME --out DIR`` and ``urvm-mj bench NAME``."""
+"""The ``urvm-mj`` command: ``urvm-mj experiment NAME --out DIR``, ``urvm-mj study ...`` and
+``urvm-mj bench NAME``."""
 import argparse
 import importlib
 import json
@@ -24,6 +25,9 @@ def _experiment_parser(sub):
                         "also serve gRPC + web viewer, or no recording")
     p.add_argument("--realtime", action="store_true", help="pace the live Rerun stream to real time")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
+    p.add_argument("--trial", nargs="+", action="extend", metavar="DIR/ID",
+                   help="pool-replay only: trial(s) to replay, DIR/ID (DIR holds traj<ID>_*.csv) or "
+                        "a shipped ID; default: the 12 shipped _alt_ trials")
     return p
 
 
@@ -45,6 +49,8 @@ def main(argv=None):
     ap.add_argument("--version", action="version", version=f"urvm-mj {__version__}")
     sub = ap.add_subparsers(dest="cmd", metavar="COMMAND", required=True)
     _experiment_parser(sub)
+    from .studies.cli import add_parser as _study_parser
+    _study_parser(sub)
     _bench_parser(sub)
     args = ap.parse_args(argv)
     if args.cmd == "experiment":
@@ -54,9 +60,23 @@ def main(argv=None):
             return 2
         from .experiments.output import OutputError
         from .experiments.runner import RecordingFailed, run_experiment
+        extra = {}
+        if args.trial:
+            if args.name != "pool-replay":
+                print(f"urvm-mj experiment: --trial is an option of pool-replay, not of {args.name}",
+                      file=sys.stderr)
+                return 2
+            try:   # every trial read (and refused) before the output folder is claimed
+                from .experiments.pool_replay import load_trial
+                for t in args.trial:
+                    load_trial(t)
+            except (OSError, ValueError) as e:
+                print(f"urvm-mj experiment: --trial: {e}", file=sys.stderr)
+                return 2
+            extra["trial"] = args.trial
         try:
             folder, result = run_experiment(args.name, args.out, overwrite=args.overwrite, rerun=args.rerun,
-                                            realtime=args.realtime, progress=not args.quiet)
+                                            realtime=args.realtime, progress=not args.quiet, **extra)
         except OutputError as e:     # exists, busy (another run), not a folder, not writable
             print(f"urvm-mj experiment: {e}", file=sys.stderr)
             return 2
@@ -66,6 +86,13 @@ def main(argv=None):
         print(f"{args.name}: results in {folder}")
         print(json.dumps(result.metrics, indent=2, sort_keys=True))
         return 0
+    if args.cmd == "study":
+        from .studies.cli import main as study_main
+
+        def record(result, path):
+            from . import viz
+            viz.record(result, path, sink="save")
+        return study_main(args, record=record)
     if args.cmd == "bench":
         from .bench import BENCHES
         m = importlib.import_module(BENCHES[args.bench])

@@ -35,7 +35,8 @@ class Scenario:
     mjcf: anything ``Plant`` takes (None: the shipped thesis vehicle).
     series: "state" (cheap: state, inputs, controller diagnostics), "full" (``records.record`` per
     sample: ee, coupling wrench, thrust) or None (no series; the final state only).
-    seed: carried into the outcome (and to seeded sensors), so a sweep's row can be replayed alone.
+    seed: None, or a seed the run's sensors are reseeded with (a sweep gives each row its own, so a
+    row can be replayed alone); None keeps the sensors' own seed.
     """
     duration: float = 10.0
     tau: Any = THESIS_TORQUES
@@ -60,7 +61,7 @@ class Scenario:
     record_every: int = 10
     series: Optional[str] = "state"
     backend: Optional[str] = None
-    seed: int = 0
+    seed: Optional[int] = None
 
     def __post_init__(self):
         if self.case not in CASES:
@@ -133,7 +134,7 @@ def _sensors(sc):
     if sc.sensors is None:
         return None
     s = copy.deepcopy(sc.sensors)
-    if hasattr(s, "reseed"):
+    if sc.seed is not None and hasattr(s, "reseed"):
         s.reseed(sc.seed)
     s.reset()
     return s
