@@ -1,0 +1,183 @@
+"""The numbers of ``mjcf/bluerov2-alpha5.xml`` derived from Kolano's Hinsdale-2023 model
+(PARAMETERS.md of the source repository's description, transcribed in docs/platform.md).
+
+Run ``python urvm_mj/data/hinsdale-2023/derive_mjcf.py`` to print them; the MJCF carries the
+printed values (tests/plant/test_bluerov2.py checks the file against this script).
+
+Their frames are z up (vehicle FLU: x forward, y port, z up). Ours are z down (FRD). The vehicle
+is converted with C = diag(1, -1, -1) (180 deg about x): points p' = C p, inertia I' = C I C.
+The arm links keep the URDF link frames verbatim: the shoulder body is mounted with the rotation C
+(quat 0 1 0 0), so every joint angle, link CoM, inertia, CoB and geom is the URDF's own.
+"""
+import numpy as np
+
+G = 9.81                       # their g, hard-coded in every force (CM, AL, HW)
+RHO = 997.0                    # their rho (CM:4)
+C = np.diag([1.0, -1.0, -1.0])
+
+# Point forces on the vehicle body, FLU (PARAMETERS.md section 5): (weight N, buoyancy N, point).
+VEHICLE_FORCES = [
+    (129.1977, 0.0, (0.0, 0.0, 0.0)),              # vehicle weight 13.17 g
+    (0.0, 128.3344, (0.0074, 0.0, 0.02)),          # vehicle buoyancy 13.082 g
+    (3.24, 0.0, (-0.20, 0.165, -0.075)),           # weightCA
+    (1.62, 0.0, (-0.0975, 0.1275, -0.1325)),       # weightBL
+    (1.62, 0.0, (-0.0975, -0.1275, -0.1325)),      # weightBR
+    (0.69, 0.0, (-0.1887, 0.0439, -0.0595)),       # dvl
+    (1.01, 0.0, (-0.1542, 0.0439, -0.0795)),       # dvlbracket
+    (0.0, 8.46, (0.0, 0.11, 0.027)),               # foamL
+    (0.0, 8.86, (0.0, -0.11, 0.027)),              # foamR
+]
+ARMBASE = dict(weight=0.341 * G, buoyancy=1.9757, point=(0.175, -0.11565, 0.002), mass=0.341,
+               # base-link CoM (-0.075, -0.006, -0.003) + mount (0.25, -0.10965, 0.005)
+               com=(0.175, -0.11565, 0.002),
+               inertia=((0.000099, 0.000139, 0.000115), (0.000139, 0.004334, 0.000003),
+                        (0.000115, 0.000003, 0.004348)))
+VEHICLE_INERTIA = np.diag([0.228, 0.381, 0.4185])   # URDF:48, about the frame's CoM
+
+# Arm links (URDF frames): actual mass, CoM (= their weight point), inertia about the CoM,
+# buoyancy N at the CoB, drag cylinder (centre, axis, length, radius) from the URDF collision geometry.
+LINKS = {
+    "shoulder": dict(mass=0.194, com=(0.005, -0.001, 0.016),
+                     inertia=((0.000196, 0.000005, 0.000054), (0.000005, 0.000220, 0.000003),
+                              (0.000054, 0.000003, 0.000067)),
+                     buoyancy=0.1761, cob=(-0.001, -0.003, 0.032),
+                     cyl=((0, 0, 0.010), (0, 0, 0), 0.066)),
+    "upperarm": dict(mass=0.429, com=(0.073, 0.0, 0.0),
+                     inertia=((0.000087, -0.000076, -0.000010), (-0.000076, 0.004906, 0.0),
+                              (-0.000010, 0.0, 0.004929)),
+                     buoyancy=1.9855, cob=(0.073, 0.0, -0.002),
+                     cyl=((0.075, 0, 0), (0, 1.57075, -0.27075), 0.145)),
+    "forearm": dict(mass=0.115, com=(0.017, -0.026, -0.002),
+                    inertia=((0.000127, -0.000061, -0.000001), (-0.000061, 0.000062, 0.0),
+                             (-0.000001, 0.0, 0.000163)),
+                    buoyancy=0.2445, cob=(0.003, 0.001, -0.017),
+                    cyl=((0, 0, 0), (0, 0, 0), 0.040)),
+    # wrist + jaw (fixed): weights 3.2667 + 0.4905 N at (0,0,-0.098), (0,0,-0.190); inertia: the
+    # composite wrist of PARAMETERS.md section 3 (about its CoM), buoyancy 1.5160 + 0.1956 N.
+    "wrist": dict(mass=(3.2667 + 0.4905) / G, com=(0.0, 0.0, (-0.098 * 3.2667 - 0.190 * 0.4905) / 3.7572),
+                  inertia=((0.006886, -0.000002, -0.000004), (-0.000002, 0.006913, -0.000024),
+                           (-0.000004, -0.000024, 0.000112)),
+                  buoyancy=1.7116, cob=(0.0, 0.0, (-0.098 * 1.5160 - 0.190 * 0.1956) / 1.7116),
+                  cyl=((0, 0, -0.070), (0, 0, 0), 0.140)),
+}
+LINK_RADIUS = 0.020
+# Wu (2018) BlueROV2 set (the numbers in Kolano's URDF comment and HW:51-54), Fossen order.
+WU_ADDED = (5.5, 12.7, 14.57, 0.12, 0.12, 0.12)
+WU_QUAD = (18.18, 21.66, 36.99, 1.55, 1.55, 1.55)
+BOX = (0.4571, 0.3381, 0.254)        # HW:57-59 box, m
+
+
+def rpy(r, p, y):
+    """URDF fixed-axis roll-pitch-yaw: Rz(y) Ry(p) Rx(r)."""
+    cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
+    Rx = np.array([[1, 0, 0], [0, cr, -sr], [0, sr, cr]])
+    Ry = np.array([[cp, 0, sp], [0, 1, 0], [-sp, 0, cp]])
+    Rz = np.array([[cy, -sy, 0], [sy, cy, 0], [0, 0, 1]])
+    return Rz @ Ry @ Rx
+
+
+def quat(R):
+    """Unit quaternion (w x y z) of a rotation matrix, w >= 0."""
+    w = np.sqrt(max(0.0, 1 + R[0, 0] + R[1, 1] + R[2, 2])) / 2
+    x = np.copysign(np.sqrt(max(0.0, 1 + R[0, 0] - R[1, 1] - R[2, 2])) / 2, R[2, 1] - R[1, 2])
+    y = np.copysign(np.sqrt(max(0.0, 1 - R[0, 0] + R[1, 1] - R[2, 2])) / 2, R[0, 2] - R[2, 0])
+    z = np.copysign(np.sqrt(max(0.0, 1 - R[0, 0] - R[1, 1] + R[2, 2])) / 2, R[1, 0] - R[0, 1])
+    return np.array([w, x, y, z])
+
+
+def skew(c):
+    return np.array([[0, -c[2], c[1]], [c[2], 0, -c[0]], [-c[1], c[0], 0]])
+
+
+def resultant(items):
+    """(total, point) of parallel forces (magnitude, point): the exact resultant for any attitude."""
+    f = sum(m for m, _ in items)
+    return f, sum(m * np.asarray(p, float) for m, p in items) / f
+
+
+def vehicle():
+    w_items = [(w, p) for w, _, p in VEHICLE_FORCES if w] + [(ARMBASE["weight"], ARMBASE["point"])]
+    b_items = [(b, p) for _, b, p in VEHICLE_FORCES if b] + [(ARMBASE["buoyancy"], ARMBASE["point"])]
+    W, cw = resultant(w_items)
+    B, cb = resultant(b_items)
+    # rigid body: the frame (all weights but the arm base's, at their resultant, the URDF inertia)
+    # plus the arm base link; gravity on it is then exactly their weight forces.
+    Wf, cf = resultant([(w, p) for w, _, p in VEHICLE_FORCES if w])
+    parts = [(Wf / G, cf, VEHICLE_INERTIA),
+             (ARMBASE["mass"], np.array(ARMBASE["com"]), np.array(ARMBASE["inertia"]))]
+    m = sum(p[0] for p in parts)
+    com = sum(p[0] * p[1] for p in parts) / m
+    I = sum(I + mi * ((c - com) @ (c - com) * np.eye(3) - np.outer(c - com, c - com)) for mi, c, I in parts)
+    assert np.allclose(com, cw) and abs(m * G - W) < 1e-9
+    return dict(mass=m, com=C @ com, inertia=C @ I @ C, displaced_mass=B / G, cob=C @ cb, W=W, B=B)
+
+
+def cylinder_added_mass(center, axis_R, length, radius=LINK_RADIUS, rho=RHO):
+    """6x6 added mass (Fossen order, at the link frame origin, link axes) of a slender cylinder by strip
+    theory: rho pi r^2 per unit length across the axis, none along it (the same slender-body reading
+    as the thesis' links, assumption A8), moved from the cylinder centre with the spatial transform."""
+    ma = rho * np.pi * radius ** 2 * length
+    Mc = np.diag([ma, ma, 0.0, ma * length ** 2 / 12, ma * length ** 2 / 12, 0.0])
+    Rt = axis_R.T
+    T = np.zeros((6, 6))
+    T[:3, :3], T[:3, 3:], T[3:, 3:] = Rt, -Rt @ skew(center), Rt
+    M = T.T @ Mc @ T
+    return 0.5 * (M + M.T)
+
+
+def links():
+    out = {}
+    for name, L in LINKS.items():
+        c, r, length = L["cyl"]
+        R = rpy(*r)
+        c = np.asarray(c, float)
+        a = R[:, 2]
+        out[name] = dict(mass=L["mass"], com=np.array(L["com"]), inertia=np.array(L["inertia"]),
+                         displaced_mass=L["buoyancy"] / G, cob=np.array(L["cob"]),
+                         fromto=np.concatenate((c - a * length / 2, c + a * length / 2)),
+                         added_mass=cylinder_added_mass(c, R, length))
+    return out
+
+
+def box_drag():
+    """Box coefficients that reproduce Wu's quadratic coefficients for motion along / about one axis:
+    translation 1/2 rho A_j C_j = X_u|u| (A = box faces), rotation (eq 4.9, both face pairs equal)
+    1/2 rho C_j D_j (D_k^4 + D_l^4) / 32 = K_p|p|."""
+    D = np.array(BOX)
+    A = np.array([D[1] * D[2], D[0] * D[2], D[0] * D[1]])
+    Ct = 2 * np.array(WU_QUAD[:3]) / (RHO * A)
+    rot = np.zeros((3, 3))
+    for j in range(3):
+        k, l = [i for i in range(3) if i != j]
+        cj = WU_QUAD[3 + j] / (0.5 * RHO * D[j] * (D[k] ** 4 + D[l] ** 4) / 32)
+        rot[j, k] = rot[j, l] = cj
+    return Ct, rot
+
+
+def joints():
+    """Body pos/quat of each link in its parent (URDF origins; the shoulder mounted with C)."""
+    mount = C @ np.array([0.25, -0.10965, 0.005])
+    return {
+        "shoulder": (mount, quat(C)),
+        "upperarm": (np.array([0.020, 0, 0.046]), quat(rpy(1.57075, 1.3, 0))),
+        "forearm": (np.array([0.15, 0, 0]), quat(rpy(3.1415, 0, 1.3))),
+        "wrist": (np.array([0.020, 0, 0]), quat(rpy(-1.57075, 0.0, 0))),
+    }
+
+
+def fmt(v):
+    return " ".join(f"{x:.10g}" for x in np.ravel(v))
+
+
+if __name__ == "__main__":
+    v = vehicle()
+    print("vehicle", {k: (fmt(x) if np.ndim(x) else x) for k, x in v.items()})
+    Ct, rot = box_drag()
+    print("box drag_coef", fmt(Ct), "\nrot_drag_coef", fmt(rot))
+    for n, (p, q) in joints().items():
+        print(n, "pos", fmt(p), "quat", fmt(q))
+    for n, L in links().items():
+        print(n, "mass", fmt(L["mass"]), "com", fmt(L["com"]), "fullinertia",
+              fmt(L["inertia"][[0, 1, 2, 0, 0, 1], [0, 1, 2, 1, 2, 2]]),
+              "\n  displaced", fmt(L["displaced_mass"]), "cob", fmt(L["cob"]), "fromto", fmt(L["fromto"]),
+              "\n  added_mass", fmt(L["added_mass"]))
