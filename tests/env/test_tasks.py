@@ -42,7 +42,7 @@ class StationKeepingWrenchContract(_Mixin, absltest.TestCase):
 
 
 def test_tasks_and_load():
-    assert set(env.TASKS) == {"station_keeping", "station_keeping_wrench", "reach"}
+    assert set(env.TASKS) == {"station_keeping", "station_keeping_wrench", "reach", "ee_tracking"}
     with pytest.raises(ValueError, match="unknown task 'swim'.*station_keeping"):
         env.load("swim")
     e = env.load("station_keeping")

@@ -8,6 +8,11 @@
 
 Observations are a ``gymnasium.spaces.Dict`` of the dm_env observation arrays; the episode ends
 with ``truncated=True`` at the time limit (dm_env's LAST with discount 1).
+
+    from urvm_mj.env.gym import make_vec
+    v = make_vec("station_keeping", 8, threads=2)    # a gymnasium.vector.VectorEnv (next-step autoreset)
+    obs, info = v.reset(seed=0)                      # copy i seeded with 0 + i
+    obs, rewards, terminations, truncations, info = v.step(v.action_space.sample())
 """
 
 
@@ -22,3 +27,63 @@ def make(task_name, *, task_kwargs=None, environment_kwargs=None, render_mode=No
     return DmControlCompatibilityV0(load(task_name, task_kwargs=task_kwargs,
                                          environment_kwargs=environment_kwargs),
                                     render_mode=render_mode, render_kwargs=render_kwargs)
+
+
+def make_vec(task_name, n, *, seeds=None, task_kwargs=None, environment_kwargs=None, threads=None):
+    """A ``gymnasium.vector.VectorEnv`` of n copies of the task: ``urvm_mj.env.batch.BatchEnv``
+    (the copies stepped across ``threads``, observations and rewards bit for bit those of single
+    envs) behind Gymnasium 1.x's vector API. Autoreset: ``AutoresetMode.NEXT_STEP`` (declared in
+    ``metadata["autoreset_mode"]``): the step after a copy's terminal step resets it, ignores its
+    action and returns its first observation with reward 0, terminated = truncated = False.
+    ``reset(seed=s)`` seeds copy i with s + i (a list: one seed per copy), as
+    ``make(task_name).reset(seed=s + i)`` seeds a single env; terminations are dm_env LASTs with
+    discount 0, truncations those with discount > 0 (the time limit)."""
+    from .batch import BatchEnv
+    cls = _vector_env_class()
+    return cls(BatchEnv(task_name, n, seeds=seeds, task_kwargs=task_kwargs,
+                        environment_kwargs=environment_kwargs, threads=threads))
+
+
+_VECTOR = {}
+
+
+def _vector_env_class():
+    if "cls" in _VECTOR:
+        return _VECTOR["cls"]
+    try:
+        from gymnasium.vector import AutoresetMode, VectorEnv
+        from gymnasium.vector.utils import batch_space
+        from shimmy.utils.dm_env import dm_spec2gym_space
+    except ImportError as e:
+        raise ImportError("urvm_mj.env.gym.make_vec needs shimmy and gymnasium >= 1.0: pip install "
+                          f"'urvm-mj[gym]'; {e}") from e
+    from .batch import LAST
+
+    class URVMVectorEnv(VectorEnv):
+        """Gymnasium vector env over a ``BatchEnv`` (see ``make_vec``)."""
+
+        metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
+
+        def __init__(self, batch):
+            self.batch = batch
+            self.num_envs = batch.n
+            self.single_observation_space = dm_spec2gym_space(batch.observation_spec())
+            self.single_action_space = dm_spec2gym_space(batch.action_spec())
+            self.observation_space = batch_space(self.single_observation_space, batch.n)
+            self.action_space = batch_space(self.single_action_space, batch.n)
+
+        def reset(self, *, seed=None, options=None):
+            super().reset(seed=seed)
+            return dict(self.batch.reset(seeds=seed)), {}
+
+        def step(self, actions):
+            st = self.batch.step(actions)
+            last = st.step_type == LAST
+            return (dict(st.observation), st.reward, last & (st.discount == 0), last & (st.discount > 0),
+                    {"discount": st.discount, "step_type": st.step_type})
+
+        def close_extras(self, **kwargs):
+            self.batch.close()
+
+    _VECTOR["cls"] = URVMVectorEnv
+    return URVMVectorEnv

@@ -9,6 +9,16 @@ wrench at the vehicle CoM) is either an array held for the whole control step or
 ``f(physics) -> array`` evaluated before every substep (a pilot's torque profile of time, a
 low-level thruster controller reading the propeller rates).
 
+The fast path (``set_compiled_inputs``): when the native library is built, the Plant runs the
+native backend and the task's joint torques are a built-in pilot profile (``PiecewiseTorque``,
+``SinusoidTorque``), held torques or none, with held voltages or a ``loop.Drive`` (the thruster
+driver on a wrench or thrust demand), ``step(n)`` runs the n substeps in the compiled closed loop
+(``urvm_mj.loop``, no Python per substep, the GIL released): the same steps as the Python path
+(the pilot and the driver evaluated at every substep), the driver being the compiled one (equal to
+the Python ``ThrusterDriver`` to ~1e-12). A user callable pilot goes through the Python path.
+One ``NativeLoop`` per physics, built lazily: it points into this Plant's MjData, so copies,
+unpickled physics and new pilots get their own.
+
 No model is compiled here: the Physics wraps the Plant's own model and data, whose hydrodynamic
 layer is registered with the callback dispatcher (``urvm_mj.plant.dispatch``); every MuJoCo
 computation below runs inside ``urvm_mj.plant.layer.callbacks()``, which raises what user code
@@ -23,22 +33,77 @@ from dm_control import mujoco as dm_mujoco
 from dm_control.mujoco import wrapper
 from dm_control.rl import control
 
+from ..checks import count
+from ..loop import Drive, compiled_reason, raise_failure
+from ..loop import native as cl
 from ..plant import Plant, SimulationDiverged
 from ..plant.layer import callbacks
+from ..scenarios import PiecewiseTorque, SinusoidTorque
 from ..state import quat_to_rotation
+
+LOOPS = (None, "native", "python")
+N_TOTAL = 2**62          # the compiled loop's step budget: an env never reaches it
+
+
+def unit_quaternion(q):
+    """q / |q| over the last axis, elementwise (the same bits for one quaternion and for a batch:
+    no BLAS reduction)."""
+    if q.ndim == 1:    # Python floats: IEEE, the bits of numpy's elementwise loops, faster on one
+        w, x, y, z = q.tolist()
+        return q / np.sqrt(w * w + x * x + y * y + z * z)
+    w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    return q / np.sqrt(w * w + x * x + y * y + z * z)[..., None]
+
+
+_HELD = "held torques"
+
+
+def _constant(pilot):
+    """Held joint torques (an array, not a profile of time)."""
+    return isinstance(pilot, (np.ndarray, list, tuple))
+
+
+class EnvDrive(Drive):
+    """A ``loop.Drive`` that copies and pickles: its compiled driver (a C handle, the u_a observer's
+    state in C) is rebuilt in the copy and given the original's state, never shared."""
+
+    def __getstate__(self):
+        st = dict(self.__dict__)
+        native = st.pop("_native")
+        st["_native_state"] = None if native is None else native.state()
+        return st
+
+    def __setstate__(self, st):
+        st = dict(st)
+        native_state = st.pop("_native_state")
+        self.__dict__.update(st)
+        self._native = None
+        if native_state is not None:
+            self.compiled().set_state(native_state)
 
 
 class URVMPhysics(dm_mujoco.Physics):
     """A dm_control Physics whose ``step`` is ``Plant.step``. Named access works as usual
     (``physics.named.data.qpos['vehicle']``, ``physics.named.data.act['surge_port']``)."""
 
-    def __init__(self, plant=None):
+    def __init__(self, plant=None, loop=None):
+        """loop: None (the compiled loop when it can take the task's inputs, see
+        ``set_compiled_inputs``), "native" (compiled or an error saying why not) or "python"."""
         if plant is None:
             plant = Plant()
         if not isinstance(plant, Plant):
             raise TypeError(f"URVMPhysics needs a urvm_mj.Plant, got {type(plant).__name__}")
+        if loop not in LOOPS:
+            raise ValueError(f"URVMPhysics: loop must be None, 'native' or 'python', got {loop!r}")
         self._plant = plant
         self._inputs = (None, None, None)
+        self.loop = loop
+        self._compiled = None      # (pilot, voltages, drive) of set_compiled_inputs, or None
+        self._loop = None          # the NativeLoop: built lazily, owned by this physics alone
+        self._loop_key = None
+        self._plant_reason = None  # compiled_reason of the plant, once
+        self._dof_adr = plant.dof_adr
+        self._tau_time = None      # the plant time at which the loop's tau_out is the pilot's torque
         super().__init__(wrapper.MjData(plant.data))
 
     @classmethod
@@ -52,8 +117,93 @@ class URVMPhysics(dm_mujoco.Physics):
     # -- inputs -----------------------------------------------------------------------------
     def set_inputs(self, tau=None, voltage=None, wrench=None):
         """Inputs for the following ``step`` calls: arrays (held) or callables of the physics
-        (evaluated before every substep); None = zeros. Shapes are checked by the Plant."""
+        (evaluated before every substep); None = zeros. Shapes are checked by the Plant.
+        Replaces inputs given with ``set_compiled_inputs``."""
         self._inputs = (tau, voltage, wrench)
+        self._compiled = None
+
+    def compiled_reason(self, pilot=None):
+        """"" when ``set_compiled_inputs(pilot=pilot, ...)`` runs the compiled loop, else why not."""
+        if self.loop == "python":
+            return "loop='python' asked for"
+        if not (pilot is None or type(pilot) in (PiecewiseTorque, SinusoidTorque) or _constant(pilot)):
+            why = (f"the pilot {pilot!r} is a user callable (the compiled loop evaluates the built-in "
+                   f"PiecewiseTorque / SinusoidTorque profiles, a constant or none)")
+        else:
+            if self._plant_reason is None:      # the library and the plant's backend do not change
+                self._plant_reason = compiled_reason(self._plant)
+            why = self._plant_reason
+        if why and self.loop == "native":
+            raise ValueError(f"URVMPhysics(loop='native'): the compiled loop cannot take this: {why}")
+        return why
+
+    def set_compiled_inputs(self, pilot=None, *, voltage=None, drive=None):
+        """Inputs for the following ``step`` calls through the compiled loop: the joint torques
+        ``pilot`` (a built-in profile tau(t), evaluated at every substep; held torques, an array; or
+        None: zeros) and either held thruster ``voltage`` (V) or a ``drive`` (``loop.Drive``, its
+        ``demand`` read at every ``step`` call; the driver runs at every substep). Needs
+        ``compiled_reason(pilot) == ""``. Replaces inputs given with ``set_inputs``."""
+        p = self._plant
+        held = self._compiled
+        if held is None or held[0] is not pilot or held[2] is not drive:     # else checked already
+            why = self.compiled_reason(pilot)
+            if why:
+                raise ValueError(f"set_compiled_inputs: the compiled loop cannot take this: {why}")
+        if _constant(pilot):
+            tau = np.array(pilot, dtype=float)
+            if tau.shape != (p.n_joints,) or not np.all(np.isfinite(tau)):
+                raise ValueError(f"set_compiled_inputs: held joint torques must be {p.n_joints} finite "
+                                 f"numbers (N m), got {pilot!r}")
+            pilot = tau
+        if drive is not None:
+            if voltage is not None:
+                raise ValueError("set_compiled_inputs: give voltage or drive, not both")
+            if not isinstance(drive, Drive) or drive.hold != 1:
+                raise ValueError(f"set_compiled_inputs: drive must be a urvm_mj.loop.Drive with hold=1 "
+                                 f"(it runs at every substep), got {drive!r}")
+            if drive.driver.thrusters.n != p.n_thrusters:
+                raise ValueError(f"set_compiled_inputs: the drive has {drive.driver.thrusters.n} thrusters, "
+                                 f"the plant {p.n_thrusters}")
+        else:
+            v = np.zeros(p.n_thrusters) if voltage is None else np.array(voltage, dtype=float)
+            if v.shape != (p.n_thrusters,) or not np.all(np.abs(v) <= 1e10):
+                raise ValueError(f"set_compiled_inputs: voltage must be {p.n_thrusters} finite thruster "
+                                 f"voltages (V) within 1e10, got {voltage!r}")
+            voltage = v
+        self._compiled = (pilot, voltage, drive)
+
+    def _native_loop(self):
+        """The NativeLoop for the compiled inputs, (re)built when the pilot, the drive's compiled
+        driver or the plant's MjData is not the one it was built for (after a copy, an unpickle, a
+        new episode's pilot)."""
+        pilot, _, drive = self._compiled
+        p = self._plant
+        nd = drive.compiled() if drive is not None else None
+        held = _constant(pilot)    # held torques: one table row, written in place at every step
+        key = self._loop_key       # held objects: none of them can be freed and its id reused
+        if self._loop is not None and key[1] is p.data and key[2] is nd and (
+                key[0] is pilot or (held and key[0] is _HELD)):
+            if held:
+                self._loop.pilot_array[:] = pilot
+            return self._loop
+        self._loop = None
+        p.forward()      # zero inputs where the loop writes none (motor ctrl, vehicle dofs, wrench)
+        buf = cl.pilot_buffer(pilot, p.n_joints, None)
+        if nd is None:
+            loop = cl.NativeLoop(p, n_total=N_TOTAL, record_every=0, pilot=buf, volt_kind=cl.VOLT_HELD)
+        else:
+            kind = cl.VOLT_WRENCH if drive.kind == "wrench" else cl.VOLT_THRUST
+            loop = cl.NativeLoop(p, n_total=N_TOTAL, record_every=0, pilot=buf, volt_kind=kind,
+                                 ctl=nd.handle, hold=1, with_u0=drive.shroud_speeds)
+        self._loop, self._loop_key = loop, (_HELD if held else pilot, p.data, nd)
+        return loop
+
+    def pilot_torque(self):
+        """The pilot's torques at the current time as the compiled loop evaluated them after the
+        last ``step`` (None when no compiled step ended at this time)."""
+        if self._compiled is None or self._tau_time is None or self._tau_time != self.data.time:
+            return None
+        return self._loop.tau_out[:self._plant.n_joints].copy()
 
     def set_control(self, control):
         """The MJCF actuator vector ``ctrl`` (joint motors tau1..tau3 in N m, then thruster
@@ -85,13 +235,18 @@ class URVMPhysics(dm_mujoco.Physics):
 
     # -- stepping ---------------------------------------------------------------------------
     def step(self, nstep=1):
-        """``nstep`` Plant steps with the inputs of ``set_inputs``; then (dm_control's
-        ``legacy_step``, the default) one forward evaluation so every derived quantity (site
-        positions, forces) belongs to the new state. A diverged simulation raises
-        ``dm_control.rl.control.PhysicsError`` (from the Plant's ``SimulationDiverged``)."""
+        """``nstep`` Plant steps with the inputs of ``set_inputs`` (or of ``set_compiled_inputs``,
+        in the compiled loop); then (dm_control's ``legacy_step``, the default) one forward
+        evaluation so every derived quantity (site positions, forces) belongs to the new state. A
+        diverged simulation raises ``dm_control.rl.control.PhysicsError`` (from the Plant's
+        ``SimulationDiverged``)."""
         p = self._plant
         try:
-            if any(callable(x) for x in self._inputs):
+            if self._compiled is not None:
+                # legacy_step's forward runs in C at the end of the loop (no Python between them)
+                self._step_compiled(count(nstep, "step: n (number of steps)", minimum=1))
+                return
+            elif any(callable(x) for x in self._inputs):
                 for _ in range(int(nstep)):
                     p.step(*(self._resolve(x) for x in self._inputs))
             else:
@@ -100,6 +255,23 @@ class URVMPhysics(dm_mujoco.Physics):
             raise control.PhysicsError(str(e)) from e
         if self.legacy_step:
             self.forward()
+
+    def _step_compiled(self, nstep):
+        p = self._plant
+        loop = self._native_loop()
+        _, volts, drive = self._compiled
+        if drive is None:
+            loop.volts[:] = volts
+        else:
+            loop.cmd[:] = drive.demand
+        self._tau_time = None
+        loop.forward_after = self.legacy_step
+        why = loop.run(loop.k + nstep)
+        # the plant's inputs as its last step held them (Plant.inputs: hydro_wrenches and copies read them)
+        p.hold_inputs(p.data.qfrc_applied[self._dof_adr], loop.volts.copy())
+        if why != cl.WHY_OK:
+            raise_failure(p, loop, why, drive=drive)      # SimulationDiverged: a PhysicsError in step
+        self._tau_time = p.data.time
 
     def forward(self):
         with callbacks(), self.check_invalid_state():
@@ -111,6 +283,8 @@ class URVMPhysics(dm_mujoco.Physics):
             raise ValueError("URVMPhysics.reset: keyframes are not supported; set the state with "
                              "physics.plant.set_state(...) inside reset_context()")
         self._inputs = (None, None, None)
+        self._compiled = None
+        self._tau_time = None
         self._plant.reset()
 
     def after_reset(self):
@@ -120,22 +294,27 @@ class URVMPhysics(dm_mujoco.Physics):
     # -- copies -----------------------------------------------------------------------------
     # dm_control's Physics pickles its MjData alone; here the state is the Plant (its hydrodynamic
     # layer, thruster states, current, the plugin's own data), so copies carry a copy of the Plant.
+    # The compiled loop is never copied (it points into this Plant's MjData): a copy builds its own.
     def __getstate__(self):
-        return {"plant": self._plant, "inputs": self._inputs}
+        return {"plant": self._plant, "inputs": self._inputs, "compiled": self._compiled, "loop": self.loop}
 
     def __setstate__(self, state):
         if not hasattr(self, "_contexts_lock"):     # made in Physics.__new__, which unpickling may skip
             self._contexts_lock = threading.Lock()
-        URVMPhysics.__init__(self, state["plant"])
+        URVMPhysics.__init__(self, state["plant"], state.get("loop"))
         self._inputs = state["inputs"]
+        self._compiled = state.get("compiled")
 
     def copy(self, share_model=False):
         """An independent physics over a deep copy of the Plant (same state, steps bit-identically;
         inputs set with ``set_inputs`` are kept). The copy always has its own model: a Plant owns
         its MjModel and plugin state, so ``share_model`` (dm_control's optimisation for callers
         such as inverse kinematics) cannot be honoured and is not needed for a correct copy."""
-        new = URVMPhysics(copy.deepcopy(self._plant))
+        new = URVMPhysics(copy.deepcopy(self._plant), self.loop)
         new._inputs = self._inputs
+        if self._compiled is not None:     # the drive's observer state is copied, never shared
+            pilot, volts, drive = self._compiled
+            new._compiled = (pilot, volts, None if drive is None else copy.deepcopy(drive))
         return new
 
     def __copy__(self):
@@ -146,8 +325,7 @@ class URVMPhysics(dm_mujoco.Physics):
         """Attitude quaternion [w x y z] (body to world), normalised."""
         if not self._plant._free:
             return np.array([1.0, 0.0, 0.0, 0.0])
-        q = self.data.qpos[3:7]
-        return q / np.linalg.norm(q)
+        return unit_quaternion(self.data.qpos[3:7])
 
     def vehicle_rotation(self):
         return quat_to_rotation(self.vehicle_quaternion())

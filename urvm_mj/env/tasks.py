@@ -11,6 +11,10 @@ the action spec raises ``ValueError`` naming the entry, its value and its bounds
 physics runs. Rewards are in [0, 1] per step (products of ``dm_control.utils.rewards.tolerance``
 terms; see each task). All randomness comes from the task's seeded ``random`` (a
 ``numpy.random.RandomState``): the same seed gives bit-identical episodes.
+
+Observations and rewards are computed from MuJoCo's raw state (qpos, qvel, act) by elementwise
+formulas that take one state or a batch of them (``batch_observation``, ``batch_reward``: the
+batched env, ``urvm_mj.env.batch``), so a batch gives the bits of each copy alone.
 """
 import collections
 import numbers
@@ -24,12 +28,12 @@ from dm_env import specs
 
 from .. import scenarios
 from ..checks import count, scalar, vector
-from ..control import ThrusterDriver, pose_error_body
 from ..hydro import Constant
 from ..model import URVM
 from ..plant import Plant
+from ..state import free_joint_to_fossen
 from .limits import TORQUE_LIMIT, VOLTAGE_LIMIT, steady_thrust, wrench_bounds
-from .physics import URVMPhysics
+from .physics import EnvDrive, URVMPhysics, unit_quaternion
 
 CONTROL_TIMESTEP = 0.01    # s: 10 physics steps of the Plant's 1 ms
 DEFAULT_TIME_LIMIT = {"station_keeping": 10.0, "station_keeping_wrench": 10.0, "reach": 5.0}
@@ -41,11 +45,15 @@ REACH_TOLERANCE, REACH_MARGIN = 0.02, 0.3            # m
 
 
 def _check_action(action, spec, labels):
+    """The action as floats, or a ValueError naming the entry (``labels()``: the entries' names)."""
     raw = np.asarray(action)
     if raw.dtype.kind not in "biuf":     # complex, strings, objects: never coerced (float() drops imag)
-        raise ValueError(f"action must be real numbers ({', '.join(labels)}), got {raw.dtype} values "
+        raise ValueError(f"action must be real numbers ({', '.join(labels())}), got {raw.dtype} values "
                          f"{raw.tolist()!r}")
     a = raw.astype(float)
+    if a.shape == spec.shape and np.all((a >= spec.minimum) & (a <= spec.maximum)):   # NaN fails both
+        return a
+    labels = labels()
     if a.shape != spec.shape:
         raise ValueError(f"action must have shape {spec.shape} ({', '.join(labels)}), got shape {a.shape}")
     bad = ~np.isfinite(a)
@@ -60,18 +68,125 @@ def _check_action(action, spec, labels):
     return a
 
 
-def measurements(physics):
-    """The common observations (OrderedDict of float64 arrays)."""
-    s = physics.plant.state
+def raw_state(physics):
+    """(qpos, qvel, act) of one physics (1-D copies) or of a sequence of them (stacked, (n, ...))."""
+    if isinstance(physics, URVMPhysics):
+        d = physics.plant.data
+        return d.qpos.copy(), d.qvel.copy(), d.act.copy()
+    ds = [ph.plant.data for ph in physics]
+    return (np.array([d.qpos for d in ds]), np.array([d.qvel for d in ds]), np.array([d.act for d in ds]))
+
+
+def _pose(plant, qpos, qvel):
+    """(eta, nu, unit quaternion) from the raw state, over leading axes (``free_joint_to_fossen``:
+    the formula of ``Plant.state``)."""
+    if plant.floating:
+        eta, nu = free_joint_to_fossen(qpos[..., :7], qvel[..., :6])
+        return eta, nu, unit_quaternion(qpos[..., 3:7])
+    lead = qpos.shape[:-1]
+    return np.zeros(lead + (6,)), np.zeros(lead + (6,)), _position_attitude(plant, qpos)[1]
+
+
+def _position_attitude(plant, qpos):
+    """(vehicle position = eta[:3], unit quaternion) from qpos, over leading axes: what the
+    station-keeping reward needs (no Euler angles)."""
+    if plant.floating:
+        return qpos[..., :3], unit_quaternion(qpos[..., 3:7])
+    lead = qpos.shape[:-1]
+    return np.zeros(lead + (3,)), np.broadcast_to([1.0, 0.0, 0.0, 0.0], lead + (4,)).copy()
+
+
+def _measure(plant, qpos, qvel, act):
+    return _measure_pose(plant, qpos, qvel, act)[0]
+
+
+def _measure_pose(plant, qpos, qvel, act):
+    """(the measurements, eta) from the raw state."""
+    eta, nu, quat = _pose(plant, qpos, qvel)
     obs = collections.OrderedDict()
-    obs["position"] = s.eta[:3].copy()
-    obs["orientation"] = physics.vehicle_quaternion().copy()
-    obs["euler"] = s.eta[3:].copy()
-    obs["body_velocity"] = s.nu.copy()
-    obs["joint_positions"] = s.q.copy()
-    obs["joint_velocities"] = s.qd.copy()
-    obs["propeller_rates"] = s.omega.copy()
-    return obs
+    obs["position"] = eta[..., :3]
+    obs["orientation"] = quat
+    obs["euler"] = eta[..., 3:]
+    obs["body_velocity"] = nu
+    obs["joint_positions"] = qpos[..., plant.qpos_adr]
+    obs["joint_velocities"] = qvel[..., plant.dof_adr]
+    obs["propeller_rates"] = act[..., plant.thruster_act_adr]
+    return obs, eta
+
+
+def measurements(physics):
+    """The common observations (OrderedDict of float64 arrays) of one physics, or of a sequence of
+    physics (copies of one plant) as (n, ...) arrays with the bits of each alone."""
+    plant = physics.plant if isinstance(physics, URVMPhysics) else physics[0].plant
+    return _measure(plant, *raw_state(physics))
+
+
+def _parts(x):
+    """The entries of ``x`` along its last axis: Python floats for one vector (IEEE arithmetic: the
+    bits of numpy's elementwise loops, several times faster than numpy scalars), columns for a batch."""
+    return x.tolist() if x.ndim == 1 else [x[..., i] for i in range(x.shape[-1])]
+
+
+def _ufunc(f, x):
+    """numpy's transcendental ufunc ``f`` (the same bits for a scalar as for an array element; math's
+    are not), a float back for a float."""
+    return float(f(x)) if isinstance(x, float) else f(x)
+
+
+def _vector(parts):
+    return np.array(parts) if isinstance(parts[0], float) else np.stack(parts, axis=-1)
+
+
+def pose_error(eta, eta0):
+    """``control.pose_error_body`` (eq 6.12: [R^T (p - p0), wrap(Theta - Theta0)], R =
+    Rz(psi) Ry(theta) Rx(phi)) written elementwise over leading axes, so one state and a batch give
+    the same bits (a matrix product would not)."""
+    e, e0 = _parts(eta), _parts(eta0)
+    cf, sf = _ufunc(np.cos, e[3]), _ufunc(np.sin, e[3])
+    ct, st = _ufunc(np.cos, e[4]), _ufunc(np.sin, e[4])
+    cp, sp = _ufunc(np.cos, e[5]), _ufunc(np.sin, e[5])
+    dx, dy, dz = e[0] - e0[0], e[1] - e0[1], e[2] - e0[2]
+    ex = cp * ct * dx + sp * ct * dy - st * dz
+    ey = (cp * st * sf - sp * cf) * dx + (sp * st * sf + cp * cf) * dy + ct * sf * dz
+    ez = (cp * st * cf + sp * sf) * dx + (sp * st * cf - cp * sf) * dy + ct * cf * dz
+    ang = np.mod(eta[..., 3:] - eta0[..., 3:] + np.pi, 2 * np.pi) - np.pi
+    return np.concatenate((_vector([ex, ey, ez]), ang), axis=-1)
+
+
+def to_body(quat, v):
+    """R(quat)^T v over leading axes (quat a unit [w x y z], body to world), elementwise."""
+    w, x, y, z = quat[..., 0], quat[..., 1], quat[..., 2], quat[..., 3]
+    v0, v1, v2 = v[..., 0], v[..., 1], v[..., 2]
+    b0 = (1 - 2 * (y * y + z * z)) * v0 + 2 * (x * y + z * w) * v1 + 2 * (x * z - y * w) * v2
+    b1 = 2 * (x * y - z * w) * v0 + (1 - 2 * (x * x + z * z)) * v1 + 2 * (y * z + x * w) * v2
+    b2 = 2 * (x * z + y * w) * v0 + 2 * (y * z - x * w) * v1 + (1 - 2 * (x * x + y * y)) * v2
+    return np.stack((b0, b1, b2), axis=-1)
+
+
+def _norm3(v):
+    return np.sqrt(v[..., 0] * v[..., 0] + v[..., 1] * v[..., 1] + v[..., 2] * v[..., 2])
+
+
+def _tolerance(x, bounds, margin):
+    """``dm_control.utils.rewards.tolerance`` (gaussian) of x (a float or an array), always
+    evaluated on an array: on a numpy scalar it squares with ``pow``, which rounds differently from
+    the array square now and then, and a lone state would not give a batch's bits."""
+    if np.ndim(x) == 0:
+        return float(rewards.tolerance(np.array([x]), bounds, margin=margin)[0])
+    return rewards.tolerance(x, bounds, margin=margin)
+
+
+def _before_each(tasks, physics, actions):
+    for i, (t, ph) in enumerate(zip(tasks, physics)):
+        try:
+            t.before_step(actions[i], ph)
+        except Exception as err:
+            err.add_note(f"BatchEnv: copy {i}")
+            raise
+
+
+def _stack(dicts):
+    return collections.OrderedDict((k, np.array([o[k] for o in dicts])) for k in dicts[0])
 
 
 def _seed(random):
@@ -106,6 +221,13 @@ class URVMTask(base.Task):
         self._random_current = random_current
         self.episode_current = None
 
+    def _spec(self, key, make):
+        """The action spec for ``key`` (what it depends on), made once: it is read at every step."""
+        cache = self.__dict__.setdefault("_specs", {})
+        if key not in cache:
+            cache[key] = make()
+        return cache[key]
+
     def initialize_episode(self, physics):
         if self._random_current is not None:
             speed = self.random.uniform(0.0, self._random_current)
@@ -119,6 +241,36 @@ class URVMTask(base.Task):
 
     def get_observation(self, physics):
         return measurements(physics)
+
+    # -- batches (urvm_mj.env.batch): copies (tasks[i], physics[i]) of one task ----------------
+    @classmethod
+    def batch_before_step(cls, tasks, physics, actions):
+        """``before_step`` of every copy with its row of ``actions``; an error names the copy."""
+        _before_each(tasks, physics, actions)
+
+    @classmethod
+    def _batch_actions(cls, tasks, physics, actions):
+        """The copies' actions as floats, checked at once (the copies share one action spec); a
+        bad one raises ``before_step``'s error naming the copy."""
+        spec = tasks[0].action_spec(physics[0])
+        a = np.asarray(actions)
+        if a.dtype.kind in "biuf":
+            a = a.astype(float)
+            if np.all((a >= spec.minimum) & (a <= spec.maximum)):
+                return a
+        _before_each(tasks, physics, actions)      # raises the bad copy's error, naming it
+        raise AssertionError("unreachable: a batch of actions failed the check but no copy's did")
+
+    @classmethod
+    def batch_observation(cls, tasks, physics):
+        """The copies' observations as (n, ...) arrays, each row the bits of ``get_observation``
+        (this generic form calls it per copy; tasks override it with a vectorised one)."""
+        return _stack([t.get_observation(ph) for t, ph in zip(tasks, physics)])
+
+    @classmethod
+    def batch_reward(cls, tasks, physics):
+        """The copies' rewards (n,), each the bits of ``get_reward``."""
+        return np.array([t.get_reward(ph) for t, ph in zip(tasks, physics)], dtype=float)
 
 
 class StationKeeping(URVMTask):
@@ -140,12 +292,16 @@ class StationKeeping(URVMTask):
         super().__init__(random=random, current=current, random_current=random_current)
         self._pilot_option = scenarios.check_pilot(pilot)
         self.pilot = None
+        self._compiled = False      # the episode's inputs go through the compiled loop
         self._eta0 = np.zeros(6)
         self._quat0 = np.array([1.0, 0.0, 0.0, 0.0])
 
     def pilot_torque(self, physics):
         if self.pilot is None:   # before the first episode (observation_spec)
             return np.zeros(physics.plant.n_joints)
+        tau = physics.pilot_torque()     # the compiled loop's, at the end of its last step
+        if tau is not None:
+            return tau
         t = physics.time()
         n = physics.plant.n_joints
         return vector(self.pilot(t), n, f"the pilot's joint torques {self.pilot!r}(t={t:g})",
@@ -157,7 +313,16 @@ class StationKeeping(URVMTask):
         s = physics.plant.state
         self._eta0 = s.eta.copy()
         self._quat0 = physics.vehicle_quaternion().copy()
-        physics.set_inputs(tau=self.pilot_torque)
+        self._compiled = not physics.compiled_reason(self.pilot)
+        self._set_inputs(physics, np.zeros(physics.plant.n_thrusters))
+
+    def _set_inputs(self, physics, voltage):
+        """The pilot at every substep with held voltages: compiled when the physics can take the
+        pilot, else the pilot called per substep (a user callable)."""
+        if self._compiled:
+            physics.set_compiled_inputs(self.pilot, voltage=voltage)
+        else:
+            physics.set_inputs(tau=self.pilot_torque, voltage=voltage)
 
     # -- action -----------------------------------------------------------------------------
     def action_labels(self, physics):
@@ -165,34 +330,72 @@ class StationKeeping(URVMTask):
 
     def action_spec(self, physics):
         h = physics.plant.n_thrusters
-        return specs.BoundedArray((h,), float, np.full(h, -VOLTAGE_LIMIT), np.full(h, VOLTAGE_LIMIT),
-                                  name="voltage")
+        return self._spec((h,), lambda: specs.BoundedArray((h,), float, np.full(h, -VOLTAGE_LIMIT),
+                                                           np.full(h, VOLTAGE_LIMIT), name="voltage"))
 
     def before_step(self, action, physics):
-        v = _check_action(action, self.action_spec(physics), self.action_labels(physics))
-        physics.set_inputs(tau=self.pilot_torque, voltage=v)
+        v = _check_action(action, self.action_spec(physics), lambda: self.action_labels(physics))
+        self._set_inputs(physics, v)
 
     # -- observation, reward ----------------------------------------------------------------
     def pose_error(self, physics):
-        return pose_error_body(physics.plant.state.eta, self._eta0)
+        eta, _, _ = _pose(physics.plant, physics.plant.data.qpos, physics.plant.data.qvel)
+        return pose_error(eta, self._eta0)
+
+    @staticmethod
+    def _observe(plant, raw, eta0, tau):
+        obs, eta = _measure_pose(plant, *raw)
+        obs["pose_error"] = pose_error(eta, eta0)
+        obs["pilot_torque"] = tau
+        return obs
 
     def get_observation(self, physics):
-        obs = super().get_observation(physics)
-        obs["pose_error"] = self.pose_error(physics)
-        obs["pilot_torque"] = self.pilot_torque(physics)
-        return obs
+        return self._observe(physics.plant, raw_state(physics), self._eta0, self.pilot_torque(physics))
+
+    @staticmethod
+    def _errors(position, quat, eta0, quat0):
+        e, e0, q, q0 = _parts(position), _parts(eta0), _parts(quat), _parts(quat0)
+        dx, dy, dz = e[0] - e0[0], e[1] - e0[1], e[2] - e0[2]
+        dp = _ufunc(np.sqrt, dx * dx + dy * dy + dz * dz)
+        dq = abs(q[0] * q0[0] + q[1] * q0[1] + q[2] * q0[2] + q[3] * q0[3])
+        return dp, 2.0 * _ufunc(np.arccos, min(dq, 1.0) if isinstance(dq, float) else np.minimum(dq, 1.0))
 
     def errors(self, physics):
         """(position error norm in m, attitude error angle in rad) from the initial pose."""
-        s = physics.plant.state
-        dp = float(np.linalg.norm(s.eta[:3] - self._eta0[:3]))
-        dq = abs(float(np.dot(physics.vehicle_quaternion(), self._quat0)))
-        return dp, 2.0 * float(np.arccos(min(dq, 1.0)))
+        position, quat = _position_attitude(physics.plant, physics.plant.data.qpos)
+        return tuple(float(e) for e in self._errors(position, quat, self._eta0, self._quat0))
+
+    @classmethod
+    def _reward(cls, plant, qpos, eta0, quat0):
+        position, quat = _position_attitude(plant, qpos)
+        dp, da = cls._errors(position, quat, eta0, quat0)
+        return (_tolerance(dp, (0.0, POSITION_TOLERANCE), POSITION_MARGIN)
+                * _tolerance(da, (0.0, ATTITUDE_TOLERANCE), ATTITUDE_MARGIN))
 
     def get_reward(self, physics):
-        dp, da = self.errors(physics)
-        return (rewards.tolerance(dp, (0.0, POSITION_TOLERANCE), margin=POSITION_MARGIN)
-                * rewards.tolerance(da, (0.0, ATTITUDE_TOLERANCE), margin=ATTITUDE_MARGIN))
+        return self._reward(physics.plant, physics.plant.data.qpos, self._eta0, self._quat0)
+
+    @classmethod
+    def batch_before_step(cls, tasks, physics, actions):
+        if cls.before_step is not StationKeeping.before_step:
+            return super().batch_before_step(tasks, physics, actions)
+        for t, ph, v in zip(tasks, physics, cls._batch_actions(tasks, physics, actions)):
+            t._set_inputs(ph, v)
+
+    @classmethod
+    def batch_observation(cls, tasks, physics):
+        if cls.get_observation is not StationKeeping.get_observation:    # a subclass observes more
+            return super().batch_observation(tasks, physics)
+        tau = np.array([t.pilot_torque(ph) for t, ph in zip(tasks, physics)])
+        return cls._observe(physics[0].plant, raw_state(physics), np.array([t._eta0 for t in tasks]), tau)
+
+    @classmethod
+    def batch_reward(cls, tasks, physics):
+        if cls.get_reward is not StationKeeping.get_reward:
+            return super().batch_reward(tasks, physics)
+        qpos = np.array([ph.plant.data.qpos for ph in physics])
+        return cls._reward(physics[0].plant, qpos, np.array([t._eta0 for t in tasks]),
+                           np.array([t._quat0 for t in tasks]))
 
 
 class StationKeepingWrench(StationKeeping):
@@ -206,7 +409,9 @@ class StationKeepingWrench(StationKeeping):
     VOLTAGE_LIMIT in still water (thesis vehicle, even split: X, Y in +/-14.54 N, N in
     +/-4.36 N m): every action in the spec is deliverable in steady state. The driver is built
     from ``model`` (default ``URVM.thesis().estimated()``, the controller's imperfect knowledge)
-    with ``allocation``, voltage_limit = VOLTAGE_LIMIT and period = the physics timestep.
+    with ``allocation``, voltage_limit = VOLTAGE_LIMIT and period = the physics timestep, as a
+    ``loop.Drive``: on the compiled path its compiled form runs inside the C loop at every substep
+    (equal to the Python ``ThrusterDriver`` to ~1e-12), else the Python driver is called per substep.
     Reward and observations as station_keeping.
     """
 
@@ -217,14 +422,19 @@ class StationKeepingWrench(StationKeeping):
         super().__init__(random=random, pilot=pilot, current=current, random_current=random_current)
         self.model = URVM.thesis().estimated() if model is None else model
         self.allocation = allocation
-        self.driver = None
+        self.drive = None
         self._wrench = np.zeros(6)
         self._bounds = None
 
+    @property
+    def driver(self):
+        """The Python ``ThrusterDriver`` (its allocation, bounds; the Python path's driver)."""
+        return None if self.drive is None else self.drive.driver
+
     def wrench_bounds(self, physics):
         if self._bounds is None:
-            self.driver = ThrusterDriver(self.model, allocation=self.allocation, voltage_limit=VOLTAGE_LIMIT,
-                                         period=physics.timestep())   # it runs at every physics step
+            self.drive = EnvDrive(self.model, kind="wrench", shroud_speeds=True, allocation=self.allocation,
+                                  voltage_limit=VOLTAGE_LIMIT, period=physics.timestep())  # every substep
             p = physics.plant
             tmax = [steady_thrust(t.params, p.hydro.density, VOLTAGE_LIMIT) for t in p.hydro.thrusters]
             self._bounds = wrench_bounds(p.thruster_map(), tmax, self.AXES, allocate=self.driver.allocate)
@@ -235,14 +445,21 @@ class StationKeepingWrench(StationKeeping):
 
     def action_spec(self, physics):
         b = self.wrench_bounds(physics)
-        return specs.BoundedArray((3,), float, -b, b, name="wrench")
+        return self._spec(("wrench", b.tobytes()),
+                          lambda: specs.BoundedArray((3,), float, -b, b, name="wrench"))
 
     def initialize_episode(self, physics):
         self.wrench_bounds(physics)
-        self.driver.reset()
+        self.drive.reset()
         self._wrench = np.zeros(6)
         super().initialize_episode(physics)
-        physics.set_inputs(tau=self.pilot_torque, voltage=self._voltage)
+
+    def _set_inputs(self, physics, voltage=None):
+        if self._compiled:
+            self.drive.set_demand(self._wrench)
+            physics.set_compiled_inputs(self.pilot, drive=self.drive)
+        else:
+            physics.set_inputs(tau=self.pilot_torque, voltage=self._voltage)
 
     def _voltage(self, physics):
         s = physics.plant.state   # measured: the shrouds' axial speeds from nu (current unknown)
@@ -250,11 +467,21 @@ class StationKeepingWrench(StationKeeping):
         return self.driver(self._wrench, s.omega, s.t, u0=u0)
 
     def before_step(self, action, physics):
-        a = _check_action(action, self.action_spec(physics), self.action_labels(physics))
+        self._set_wrench(physics, _check_action(action, self.action_spec(physics),
+                                                lambda: self.action_labels(physics)))
+
+    def _set_wrench(self, physics, a):
         w = np.zeros(6)
         w[list(self.AXES)] = a
         self._wrench = w
-        physics.set_inputs(tau=self.pilot_torque, voltage=self._voltage)
+        self._set_inputs(physics)
+
+    @classmethod
+    def batch_before_step(cls, tasks, physics, actions):
+        if cls.before_step is not StationKeepingWrench.before_step:
+            return _before_each(tasks, physics, actions)
+        for t, ph, a in zip(tasks, physics, cls._batch_actions(tasks, physics, actions)):
+            t._set_wrench(ph, a)
 
 
 class Reach(URVMTask):
@@ -297,28 +524,50 @@ class Reach(URVMTask):
     def action_spec(self, physics):
         n, h = physics.plant.n_joints, physics.plant.n_thrusters
         hi = np.concatenate((np.full(n, TORQUE_LIMIT), np.full(h, VOLTAGE_LIMIT)))
-        return specs.BoundedArray((n + h,), float, -hi, hi, name="torque_voltage")
+        return self._spec((n, h), lambda: specs.BoundedArray((n + h,), float, -hi, hi, name="torque_voltage"))
 
     def before_step(self, action, physics):
-        a = _check_action(action, self.action_spec(physics), self.action_labels(physics))
+        a = _check_action(action, self.action_spec(physics), lambda: self.action_labels(physics))
         n = physics.plant.n_joints
-        physics.set_inputs(tau=a[:n], voltage=a[n:])
+        if physics.compiled_reason(a[:n]):
+            physics.set_inputs(tau=a[:n], voltage=a[n:])
+        else:      # held inputs through the compiled loop: no Python in the substeps
+            physics.set_compiled_inputs(a[:n], voltage=a[n:])
 
-    def get_observation(self, physics):
-        obs = super().get_observation(physics)
-        ee = physics.end_effector()
+    @staticmethod
+    def _observe(obs, ee, target):
         obs["end_effector"] = ee
-        obs["target"] = self.target.copy()
-        obs["to_target"] = physics.vehicle_rotation().T @ (self.target - ee)
+        obs["target"] = target
+        obs["to_target"] = to_body(obs["orientation"], target - ee)
         return obs
 
+    @staticmethod
+    def _reward(ee, target):
+        return _tolerance(_norm3(ee - target), (0.0, REACH_TOLERANCE), REACH_MARGIN)
+
+    def get_observation(self, physics):
+        return self._observe(super().get_observation(physics), physics.end_effector(), self.target.copy())
+
     def get_reward(self, physics):
-        d = float(np.linalg.norm(physics.end_effector() - self.target))
-        return rewards.tolerance(d, (0.0, REACH_TOLERANCE), margin=REACH_MARGIN)
+        return self._reward(physics.end_effector(), self.target)
+
+    @classmethod
+    def batch_observation(cls, tasks, physics):
+        if cls.get_observation is not Reach.get_observation:
+            return super().batch_observation(tasks, physics)
+        return cls._observe(measurements(physics), np.array([ph.end_effector() for ph in physics]),
+                            np.array([t.target for t in tasks]))
+
+    @classmethod
+    def batch_reward(cls, tasks, physics):
+        if cls.get_reward is not Reach.get_reward:
+            return super().batch_reward(tasks, physics)
+        return cls._reward(np.array([ph.end_effector() for ph in physics]),
+                           np.array([t.target for t in tasks]))
 
 
 # -- factories ----------------------------------------------------------------------------------
-def _environment(name, task, plant, integrator, environment_kwargs):
+def _environment(name, task, plant, integrator, environment_kwargs, loop=None):
     if plant is None:
         plant = Plant(integrator=integrator or "rk4")
     elif integrator is not None and integrator != plant.integrator:
@@ -329,7 +578,7 @@ def _environment(name, task, plant, integrator, environment_kwargs):
         kw["control_timestep"] = CONTROL_TIMESTEP
     kw.update(environment_kwargs or {})
     _check_environment_kwargs(name, kw)
-    return control.Environment(URVMPhysics(plant), task, **kw)
+    return control.Environment(URVMPhysics(plant, loop), task, **kw)
 
 
 def _check_environment_kwargs(name, kw):
@@ -347,26 +596,26 @@ def _check_environment_kwargs(name, kw):
 
 
 def station_keeping(*, random=None, pilot="thesis", current=None, random_current=None, plant=None,
-                    integrator=None, environment_kwargs=None):
-    """Thruster voltages against the pilot's arm motion (see ``StationKeeping``)."""
+                    integrator=None, loop=None, environment_kwargs=None):
+    """Thruster voltages against the pilot's arm motion (see ``StationKeeping``). loop: None (the
+    compiled loop when it can take the pilot), "native" (compiled or an error), "python"."""
     task = StationKeeping(random=random, pilot=pilot, current=current, random_current=random_current)
-    return _environment("station_keeping", task, plant, integrator,
-                        environment_kwargs)
+    return _environment("station_keeping", task, plant, integrator, environment_kwargs, loop)
 
 
 def station_keeping_wrench(*, random=None, pilot="thesis", current=None, random_current=None,
-                           model=None, allocation="even", plant=None, integrator=None,
+                           model=None, allocation="even", plant=None, integrator=None, loop=None,
                            environment_kwargs=None):
     """Body wrench [X, Y, N] through allocation + model-based thruster control (see
-    ``StationKeepingWrench``)."""
+    ``StationKeepingWrench``); loop as ``station_keeping``'s."""
     task = StationKeepingWrench(random=random, pilot=pilot, current=current, random_current=random_current,
                                 model=model, allocation=allocation)
-    return _environment("station_keeping_wrench", task, plant, integrator,
-                        environment_kwargs)
+    return _environment("station_keeping_wrench", task, plant, integrator, environment_kwargs, loop)
 
 
-def reach(*, random=None, current=None, random_current=None, plant=None, integrator=None,
+def reach(*, random=None, current=None, random_current=None, plant=None, integrator=None, loop=None,
           environment_kwargs=None):
-    """Joint torques + thruster voltages to an end-effector target (see ``Reach``)."""
+    """Joint torques + thruster voltages to an end-effector target (see ``Reach``); loop as
+    ``station_keeping``'s (the held inputs through the compiled loop)."""
     task = Reach(random=random, current=current, random_current=random_current)
-    return _environment("reach", task, plant, integrator, environment_kwargs)
+    return _environment("reach", task, plant, integrator, environment_kwargs, loop)

@@ -31,7 +31,7 @@ class UrvmLoop(ctypes.Structure):
                 ("ndiag", _I), ("rec_cap", _I), ("nrec", _I),
                 ("tv", _P), ("last_wrench", _P), ("has_last_wrench", _I),
                 ("k", _LL), ("n_total", _LL), ("why", _I), ("code", _I),
-                ("work", _P), ("tau_out", _P)]
+                ("work", _P), ("tau_out", _P), ("forward_after", _I), ("eta_nu_out", _P)]
 
 
 _state = {"lib": None}
@@ -153,6 +153,9 @@ class NativeLoop:
         L.work = self._ptr(self.work)
         self.tau_out = np.zeros(max(n, 1))
         L.tau_out = self._ptr(self.tau_out)
+        self.eta_nu_out = np.zeros(12)     # the final [eta, nu], formed in C (fossen) after each run
+        L.eta_nu_out = self._ptr(self.eta_nu_out)
+        L.forward_after = 0
         self.L = L
         self._ref = ctypes.byref(L)
 
@@ -167,6 +170,15 @@ class NativeLoop:
     @property
     def n_recorded(self):
         return int(self.L.nrec)
+
+    @property
+    def forward_after(self):
+        """Whether each good run ends with mj_forward at the final state (dm_control's legacy_step)."""
+        return bool(self.L.forward_after)
+
+    @forward_after.setter
+    def forward_after(self, on):
+        self.L.forward_after = int(bool(on))
 
     def run(self, k_end, wrench_offset=0):
         """Step up to index k_end (exclusive); returns WHY_* (WHY_OK when it got there)."""

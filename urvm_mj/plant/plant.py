@@ -413,6 +413,13 @@ class Plant:
         """(tau, voltage, wrench) of the last step / forward / accelerations call."""
         return self._inputs
 
+    def hold_inputs(self, tau, voltage, wrench=None):
+        """Record (tau, voltage, wrench) as the inputs the last step held, for code that stepped this
+        plant's MjData itself with them (the compiled loop): no evaluation and no checks, the caller
+        applied them already. ``inputs``, ``hydro_wrenches`` and copies then see them."""
+        self._inputs = (np.asarray(tau, dtype=float), np.asarray(voltage, dtype=float),
+                        np.zeros(6) if wrench is None else np.asarray(wrench, dtype=float))
+
     def set_current(self, current):
         """A constant world-frame velocity, a ``urvm_mj.hydro.Current`` or ``fn(t) -> (v_f, a_f)``.
 

@@ -69,6 +69,9 @@ typedef struct {
   int why, code;                 /* the failure (WHY_*) and the controller's code */
   double* work;                  /* 1 + nq + 2 nv + na + 2 (input size + 12 + 2 n + h) doubles, caller's */
   double* tau_out;               /* n or NULL: the pilot's torques at the time the run stopped at */
+  int forward_after;             /* 1: mj_forward at the final state after a good run (dm_control's
+                                  * legacy_step: every derived quantity belongs to the new state) */
+  double* eta_nu_out;            /* 12 or NULL: the final [eta, nu] (as the Measurement forms them) */
 } UrvmLoop;
 
 int urvm_loop_abi(void) { return LOOP_ABI; }
@@ -229,5 +232,14 @@ int urvm_loop_run(UrvmLoop* L, long long k_end, int wrench_offset) {
     if (!urvm_step_guarded(m, d, inst, last, &why)) { L->why = why == 2 ? WHY_CURRENT : WHY_DIVERGED; return L->why; }
   }
   if (L->tau_out) pilot(L, d->time, L->k, L->tau_out);
+  if (L->eta_nu_out) {
+    if (L->free_base) fossen(d->qpos, d->qvel, L->eta_nu_out, L->eta_nu_out + 6);
+    else for (int i = 0; i < 12; i++) L->eta_nu_out[i] = 0.0;
+  }
+  if (L->forward_after) {
+    int warned = d->warning[mjWARN_BADQACC].number;
+    mj_forward(m, d);
+    if (d->warning[mjWARN_BADQACC].number != warned) { L->why = WHY_DIVERGED; return L->why; }
+  }
   return WHY_OK;
 }

@@ -1,0 +1,139 @@
+"""BatchEnv: n copies stepped together give, row for row, the bits of the single envs (observations,
+rewards, discounts, step types, auto-resets), whatever the thread count; bad input names the copy."""
+import numpy as np
+import pytest
+from dm_control.rl import control
+from native_build import require_native
+
+from urvm_mj import env
+from urvm_mj.env.batch import FIRST, LAST, MID, BatchEnv
+
+SEEDS = (11, 12, 13)
+
+
+def _singles(task, kw, ek, seeds=SEEDS):
+    return [env.load(task, task_kwargs={**kw, "random": s}, environment_kwargs=ek) for s in seeds]
+
+
+def _compare(b, singles, steps, rng):
+    """Steps both with the same random actions; asserts every row equal bit for bit; returns the
+    step types seen."""
+    spec = b.action_spec()
+    obs = b.reset()
+    ts = [s.reset() for s in singles]
+    for i, t in enumerate(ts):
+        for k in t.observation:
+            assert np.array_equal(obs[k][i], t.observation[k]), k
+    seen = set()
+    for _ in range(steps):
+        a = rng.uniform(spec.minimum, spec.maximum, size=(b.n,) + spec.shape)
+        r = b.step(a)
+        ts = [s.step(a[i]) for i, s in enumerate(singles)]
+        for i, t in enumerate(ts):
+            assert r.step_type[i] == int(t.step_type)
+            seen.add(int(t.step_type))
+            if not t.first():
+                assert r.reward[i] == t.reward and r.discount[i] == t.discount
+            else:
+                assert r.reward[i] == 0.0 and r.discount[i] == 1.0
+            for k in t.observation:
+                assert np.array_equal(r.observation[k][i], t.observation[k]), (k, i)
+    return seen
+
+
+@pytest.mark.parametrize("task, kw", [("station_keeping", {"pilot": "random", "random_current": 0.5}),
+                                      ("station_keeping_wrench", {"pilot": "random", "random_current": 0.3})])
+def test_batch_equals_single_envs_over_a_1000_step_episode(task, kw):
+    """The whole 10 s episode (1000 control steps) and the auto-reset after it, 2 threads."""
+    require_native()
+    b = BatchEnv(task, 3, seeds=SEEDS, task_kwargs=kw, threads=2)
+    singles = _singles(task, kw, None)
+    seen = _compare(b, singles, 1002, np.random.RandomState(0))
+    assert seen == {FIRST, MID, LAST}
+    assert all(e.task._compiled for e in b.envs)     # the compiled loop, the GIL released
+    moved = b.envs[0].physics.plant.state.eta
+    assert np.any(moved != 0.0)
+    b.close()
+
+
+@pytest.mark.parametrize("task", ["reach", "ee_tracking", "station_keeping"])
+def test_batch_equals_single_envs_short_episodes_any_thread_count(task):
+    """Reach and ee_tracking (held inputs, Plant.step; ee_tracking the generic per-copy assembly),
+    station_keeping with a user callable pilot (the Python loop): 1 and 2 threads, auto-resets."""
+    kw = {"random_current": 0.2}
+    if task == "station_keeping":
+        kw = {"pilot": lambda t: [np.sin(3.0 * t), 0.0, 0.5]}
+    ek = {"time_limit": 0.2}
+    for threads in (1, 2):
+        b = BatchEnv(task, 3, seeds=SEEDS, task_kwargs=kw, environment_kwargs=ek, threads=threads)
+        if task == "station_keeping":
+            b.reset()
+            assert not any(e.task._compiled for e in b.envs)
+        assert _compare(b, _singles(task, kw, ek), 45, np.random.RandomState(1)) == {FIRST, MID, LAST}
+        b.close()
+
+
+def test_flat_observations_and_one_seed_for_all():
+    ek = {"time_limit": 0.1, "flat_observation": True}
+    b = BatchEnv("station_keeping", 2, seeds=20, environment_kwargs=ek, threads=2)
+    assert _compare(b, _singles("station_keeping", {}, ek, seeds=(20, 21)), 12,
+                    np.random.RandomState(2)) == {FIRST, MID, LAST}
+    assert list(b.reset()) == [control.FLAT_OBSERVATION_KEY]
+
+
+def test_reset_with_seeds_reseeds_the_tasks():
+    kw = {"pilot": "random", "random_current": 0.5}
+    b = BatchEnv("station_keeping", 2, seeds=(1, 2), task_kwargs=kw)
+    first = b.reset(seeds=(7, 8))
+    again = b.reset(seeds=7)             # one seed: copy i gets 7 + i
+    singles = [env.load("station_keeping", task_kwargs={**kw, "random": s}).reset().observation
+               for s in (7, 8)]
+    for k in first:
+        assert np.array_equal(first[k], again[k])
+        assert all(np.array_equal(first[k][i], singles[i][k]) for i in range(2))
+    other = b.reset(seeds=(9, 10))
+    assert not np.array_equal(first["pilot_torque"], other["pilot_torque"])
+
+
+def test_bad_action_names_the_copy_before_any_physics():
+    b = BatchEnv("station_keeping", 3, seeds=0)
+    b.reset()
+    states = [ph.get_state().copy() for ph in b.physics]
+    a = np.zeros((3, 4))
+    a[2, 1] = np.nan
+    with pytest.raises(ValueError, match=r"action\[1\].*not finite") as info:
+        b.step(a)
+    assert "BatchEnv: copy 2" in info.value.__notes__
+    a[2, 1] = 30.0
+    with pytest.raises(ValueError, match="outside the action spec"):
+        b.step(a)
+    with pytest.raises(ValueError, match=r"actions must have shape \(3, 4\)"):
+        b.step(np.zeros(4))
+    assert all(np.array_equal(ph.get_state(), s) for ph, s in zip(b.physics, states))
+
+
+def test_a_diverging_copy_is_a_physics_error_naming_it():
+    require_native()
+    b = BatchEnv("station_keeping", 2, seeds=0, threads=2)
+    b.reset()
+    b.physics[1].plant.set_state(nu=[0, 0, 0, 0, 0, 1e150])
+    with pytest.raises(control.PhysicsError, match="BatchEnv copy 1: .*diverged"):
+        b.step(np.zeros((2, 4)))
+
+
+@pytest.mark.parametrize("kw, words", [({"n": 0}, "n \\(number of copies\\) must be >= 1"),
+                                       ({"seeds": (1, 2)}, "3 seeds, got 2"),
+                                       ({"task_kwargs": {"random": 1}}, "seeds=..., not task_kwargs"),
+                                       ({"threads": 0}, "threads must be >= 1")])
+def test_arguments_are_checked(kw, words):
+    args = {"n": 3, **kw}
+    n = args.pop("n")
+    with pytest.raises(ValueError, match=words):
+        BatchEnv("station_keeping", n, **args)
+
+
+def test_a_given_plant_is_copied_per_copy():
+    import urvm_mj
+    b = BatchEnv("reach", 2, seeds=0, task_kwargs={"plant": urvm_mj.Plant(integrator="euler")})
+    assert b.physics[0].plant is not b.physics[1].plant
+    assert b.physics[0].plant.integrator == "euler"
