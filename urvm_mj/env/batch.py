@@ -26,6 +26,7 @@ import numpy as np
 from dm_control.rl import control
 
 from ..checks import count
+from ..loop import native as cl
 from ..plant import Plant
 
 BatchStep = collections.namedtuple("BatchStep", "step_type reward discount observation")
@@ -160,6 +161,20 @@ class BatchEnv:
             raise errors[0]
 
     def _step_copies(self, copies):
+        loops = [self.envs[i].physics.compiled_loop() for i in copies]
+        if loops and all(lp is not None for lp in loops):     # the compiled path: one foreign call
+            whys = cl.run_batch(loops, self.envs[copies[0]]._n_sub_steps)
+            for i, lp, why in zip(copies, loops, whys):
+                e = self.envs[i]
+                try:
+                    e.physics.compiled_done(lp, why)
+                    e.task.after_step(e.physics)
+                except control.PhysicsError as err:
+                    raise control.PhysicsError(f"BatchEnv copy {i}: {err}") from err
+                except Exception as err:
+                    err.add_note(f"BatchEnv: copy {i}")
+                    raise
+            return
         for i in copies:
             e = self.envs[i]
             try:

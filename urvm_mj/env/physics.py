@@ -257,7 +257,14 @@ class URVMPhysics(dm_mujoco.Physics):
             self.forward()
 
     def _step_compiled(self, nstep):
-        p = self._plant
+        loop = self.compiled_loop()
+        self.compiled_done(loop, loop.run(loop.k + nstep))
+
+    def compiled_loop(self):
+        """The compiled loop with this step's inputs written, ready to run (``urvm_mj.env.batch`` runs
+        several in one foreign call); ``compiled_done`` after it ran. None without compiled inputs."""
+        if self._compiled is None:
+            return None
         loop = self._native_loop()
         _, volts, drive = self._compiled
         if drive is None:
@@ -265,12 +272,20 @@ class URVMPhysics(dm_mujoco.Physics):
         else:
             loop.cmd[:] = drive.demand
         self._tau_time = None
-        loop.forward_after = self.legacy_step
-        why = loop.run(loop.k + nstep)
+        loop.forward_after = self.legacy_step      # legacy_step's forward, in C after the substeps
+        return loop
+
+    def compiled_done(self, loop, why):
+        """After ``loop`` ran this step with result ``why``: the plant's held inputs, and the failure
+        raised as ``Plant.step`` raises it (SimulationDiverged: a PhysicsError in ``step``)."""
+        p = self._plant
         # the plant's inputs as its last step held them (Plant.inputs: hydro_wrenches and copies read them)
         p.hold_inputs(p.data.qfrc_applied[self._dof_adr], loop.volts.copy())
         if why != cl.WHY_OK:
-            raise_failure(p, loop, why, drive=drive)      # SimulationDiverged: a PhysicsError in step
+            try:
+                raise_failure(p, loop, why, drive=self._compiled[2])
+            except SimulationDiverged as e:
+                raise control.PhysicsError(str(e)) from e
         self._tau_time = p.data.time
 
     def forward(self):

@@ -53,6 +53,8 @@ def library():
                                 f"{ctypes.sizeof(UrvmLoop)}: rebuild urvm-mj")
     lib.urvm_loop_run.restype = _I
     lib.urvm_loop_run.argtypes = (ctypes.POINTER(UrvmLoop), _LL, _I)
+    lib.urvm_loop_run_batch.restype = _I
+    lib.urvm_loop_run_batch.argtypes = (ctypes.POINTER(ctypes.POINTER(UrvmLoop)), _I, _LL, _P)
     _state["lib"] = lib
     return lib
 
@@ -183,3 +185,12 @@ class NativeLoop:
     def run(self, k_end, wrench_offset=0):
         """Step up to index k_end (exclusive); returns WHY_* (WHY_OK when it got there)."""
         return self.lib.urvm_loop_run(self._ref, int(k_end), int(wrench_offset))
+
+
+def run_batch(loops, nstep):
+    """Step every loop of ``loops`` by ``nstep`` in one foreign call (GIL released): a list of WHY_*."""
+    lib = library()
+    arr = (ctypes.POINTER(UrvmLoop) * len(loops))(*[ctypes.pointer(lp.L) for lp in loops])
+    whys = np.zeros(len(loops), dtype=np.intc)
+    lib.urvm_loop_run_batch(arr, len(loops), int(nstep), whys.ctypes.data)
+    return whys.tolist()

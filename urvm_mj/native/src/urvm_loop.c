@@ -243,3 +243,15 @@ int urvm_loop_run(UrvmLoop* L, long long k_end, int wrench_offset) {
   }
   return WHY_OK;
 }
+
+/* Several loops, one after the other, nstep steps each (a thread's share of a batched env: one
+ * foreign call instead of one per copy). whys[i]: each loop's urvm_loop_run result. Returns how many
+ * failed. */
+int urvm_loop_run_batch(UrvmLoop** loops, int count, long long nstep, int* whys) {
+  int bad = 0;
+  for (int i = 0; i < count; i++) {
+    whys[i] = urvm_loop_run(loops[i], loops[i]->k + nstep, 0);
+    if (whys[i]) bad++;
+  }
+  return bad;
+}
