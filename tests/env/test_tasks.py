@@ -169,3 +169,15 @@ def test_integrator_conflict_is_an_error():
     import urvm_mj
     with pytest.raises(ValueError, match="integrator='euler' conflicts"):
         env.load("reach", task_kwargs={"plant": urvm_mj.Plant(), "integrator": "euler"})
+
+
+def test_the_reward_tolerance_has_dm_controls_bits():
+    from dm_control.utils import rewards
+
+    from urvm_mj.env import tasks
+    x = np.concatenate((np.random.default_rng(0).uniform(-0.5, 0.5, 20000), [0.0, 0.01, 0.11, -0.01]))
+    for bounds, margin in (((0.0, 0.01), 0.1), ((0.0, np.deg2rad(1.0)), 0.1), ((-0.02, 0.02), 0.3)):
+        ours = tasks._tolerance(x, bounds, margin)
+        theirs = rewards.tolerance(x, bounds, margin=margin)
+        assert np.array_equal(ours, theirs)
+        assert tasks._tolerance(float(x[3]), bounds, margin) == float(theirs[3])

@@ -23,7 +23,6 @@ import mujoco
 import numpy as np
 from dm_control.rl import control
 from dm_control.suite import base
-from dm_control.utils import rewards
 from dm_env import specs
 
 from .. import scenarios
@@ -167,13 +166,21 @@ def _norm3(v):
     return np.sqrt(v[..., 0] * v[..., 0] + v[..., 1] * v[..., 1] + v[..., 2] * v[..., 2])
 
 
+GAUSSIAN_SCALE = np.sqrt(-2 * np.log(0.1))   # dm_control's gaussian sigmoid, value 0.1 at the margin
+
+
 def _tolerance(x, bounds, margin):
-    """``dm_control.utils.rewards.tolerance`` (gaussian) of x (a float or an array), always
-    evaluated on an array: on a numpy scalar it squares with ``pow``, which rounds differently from
-    the array square now and then, and a lone state would not give a batch's bits."""
-    if np.ndim(x) == 0:
-        return float(rewards.tolerance(np.array([x]), bounds, margin=margin)[0])
-    return rewards.tolerance(x, bounds, margin=margin)
+    """``dm_control.utils.rewards.tolerance(x, bounds, margin, sigmoid="gaussian")`` with its
+    operations on an array (tests/env/test_tasks.py checks the bits against it), without its
+    per-call overhead: x a float or an array, always evaluated as an array (on a numpy scalar the
+    square rounds differently from the array square now and then, and a lone state would not give
+    a batch's bits)."""
+    lower, upper = bounds
+    a = np.array([x]) if np.ndim(x) == 0 else x
+    in_bounds = np.logical_and(lower <= a, a <= upper)
+    d = np.where(a < lower, lower - a, a - upper) / margin
+    value = np.where(in_bounds, 1.0, np.exp(-0.5 * (d * GAUSSIAN_SCALE) ** 2))
+    return float(value[0]) if np.ndim(x) == 0 else value
 
 
 def _before_each(tasks, physics, actions):
