@@ -42,7 +42,8 @@ setup(
     ext_modules=[Extension("urvm_mj.native._urvm_hydro", sources=["urvm_mj/native/src/urvm_hydro.c",
                                                                  "urvm_mj/native/src/urvm_control.c",
                                                                  "urvm_mj/native/src/urvm_loop.c",
-                                                                 "urvm_mj/native/src/urvm_sensors.c"],
+                                                                 "urvm_mj/native/src/urvm_sensors.c",
+                                                                 "urvm_mj/native/src/urvm_centralized.c"],
                            optional=True)],
     cmdclass={"build_ext": BuildPlugin},
 )

@@ -42,7 +42,8 @@ limit are clipped.
 
 Output: thrusts -> voltages through the model-based thruster controller (``ThrusterDriver``'s,
 eq 6.40-6.45) or, for an ideal fully actuated vehicle (``vehicle_actuation="wrench"``), the body
-wrench at the CoM directly. This module is the Python reference; a compiled port is later work.
+wrench at the CoM directly. This module is the Python reference; ``native_centralized.py`` runs the
+same update compiled (``backend``).
 """
 import math
 from dataclasses import dataclass, field
@@ -241,11 +242,14 @@ class CentralizedSMC:
     joints; ``redundancy.TaskPriorityReference`` for an end-effector task). vehicle_actuation:
     "thrusters" (voltages out) or "wrench" (an ideal fully actuated vehicle: the CoM wrench out).
     thrust_limit (N), torque_limit (N m): symmetric clips of u. voltage_limit, k_fb: the thruster
-    controller's (eq 6.44-6.45)."""
+    controller's (eq 6.44-6.45). backend: "native" (the compiled update, ``native_centralized.py``;
+    NativeUnavailable or NativeRefused naming why when it cannot), "python" (this module), or None
+    (native when the library is built and takes the configuration, else Python); ``backend`` and
+    ``backend_note`` say which runs and why. Both give the same Command and ``last`` (to rounding)."""
 
     def __init__(self, desc, gains=None, dofs=None, reference=None, period=0.001,
                  vehicle_actuation="thrusters", thrust_limit=None, torque_limit=None, voltage_limit=None,
-                 k_fb=-1.0):
+                 k_fb=-1.0, backend=None):
         self.desc = desc
         self.model = Model(desc)
         self.data = Data(self.model)
@@ -288,11 +292,15 @@ class CentralizedSMC:
         if not callable(self.reference):
             raise ValueError(f"CentralizedSMC: reference must be callable (t, measurement) -> Reference, "
                              f"got {self.reference!r}")
+        from .native_centralized import select_backend
+        self._native, self.backend, self.backend_note = select_backend(self, backend)
         self.reset()
 
     def reset(self):
         if self.driver is not None:
             self.driver.reset()
+        if self._native is not None:
+            self._native.reset()
         if hasattr(self.reference, "reset"):
             self.reference.reset()
         self._t0, self._k, self._cmd = None, 0, None
@@ -326,6 +334,8 @@ class CentralizedSMC:
 
     def _update(self, m):
         ref = check_reference(self.reference(m.t, m), self.model.n_joints)
+        if self._native is not None:
+            return self._native.update(self, m, ref)
         state = m.state()
         h = bias_at_origin(self.model, self.data, state, current=m.current_or_still())
         H = crba(self.model, self.data)

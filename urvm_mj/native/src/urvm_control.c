@@ -125,9 +125,10 @@ static void add_xtax(double* out, const double E[9], const double p[3], const do
     }
 }
 
+/* lu_factor, lu_solve and euler_to_rotation also serve urvm_centralized.c (hidden: not exported) */
 /* LU with partial pivoting (LAPACK getrf's choice of pivot) of the n x n row-major A, in place.
  * Returns 0, or 1 when a pivot is exactly zero (numpy raises LinAlgError "Singular matrix"). */
-static int lu_factor(double* A, int* piv, int n) {
+__attribute__((visibility("hidden"))) int lu_factor(double* A, int* piv, int n) {
   for (int k = 0; k < n; k++) {
     int best = k;
     double bv = fabs(A[n*k + k]);
@@ -144,7 +145,7 @@ static int lu_factor(double* A, int* piv, int n) {
   }
   return 0;
 }
-static void lu_solve(const double* LU, const int* piv, int n, double* b) {
+__attribute__((visibility("hidden"))) void lu_solve(const double* LU, const int* piv, int n, double* b) {
   for (int k = 0; k < n; k++)
     if (piv[k] != k) { double t = b[k]; b[k] = b[piv[k]]; b[piv[k]] = t; }
   for (int i = 0; i < n; i++)
@@ -175,7 +176,7 @@ static int inverse(const double* A, double* Ainv, int n, double* scratch, int* p
 }
 
 /* R = Rz(psi) Ry(theta) Rx(phi), body to world (eq 2.1-2.3; state.euler_to_rotation) */
-static void euler_to_rotation(double R[9], const double rpy[3]) {
+__attribute__((visibility("hidden"))) void euler_to_rotation(double R[9], const double rpy[3]) {
   double cf = cos(rpy[0]), sf = sin(rpy[0]), ct = cos(rpy[1]), st = sin(rpy[1]);
   double cp = cos(rpy[2]), sp = sin(rpy[2]);
   R[0] = cp*ct; R[1] = -sp*cf + cp*st*sf; R[2] = sp*sf + cp*st*cf;
