@@ -43,8 +43,35 @@ def _ray():
     return ray
 
 
-def _chunk_task(study, samples):
+def _installation():
+    """(where this urvm_mj is imported from, whether its native library loads): a Ray worker must run
+    the same package as the driver, or its rows would come from another build (e.g. the Python
+    fallback of a source tree without the compiled library: the same physics to rounding, not the
+    same bits)."""
+    import urvm_mj
+    from urvm_mj import native
+    return os.path.dirname(os.path.abspath(urvm_mj.__file__)), bool(native.available()[0])
+
+
+def _chunk_task(study, samples, expected=None):
+    if expected is not None and _installation() != tuple(expected):
+        raise StudyError(f"a Ray worker imports urvm_mj from {_installation()[0]} (native library: "
+                         f"{_installation()[1]}), the driver from {expected[0]} (native library: "
+                         f"{expected[1]}): install the same urvm-mj where the workers run")
     return evaluate(study, samples, threads=1)
+
+
+class _installed_cwd:
+    """Ray adds the driver's current directory to every worker's sys.path (ahead of site-packages):
+    run from a source checkout, the workers would import the checkout's urvm_mj instead of the
+    installed one. ray.init is run from the directory that holds the urvm_mj the driver imports."""
+
+    def __enter__(self):
+        self.cwd = os.getcwd()
+        os.chdir(os.path.dirname(_installation()[0]))
+
+    def __exit__(self, *exc):
+        os.chdir(self.cwd)
 
 
 def run_ray(study, samples, on_rows, address="auto", workers=None, chunk=None, in_flight=None):
@@ -55,23 +82,25 @@ def run_ray(study, samples, on_rows, address="auto", workers=None, chunk=None, i
     if started:
         kw = dict(include_dashboard=False, log_to_driver=False, configure_logging=False)
         try:
-            if address == "auto":   # our "auto": a new local Ray of its own (Ray's own "auto" would join one)
-                ray.init(address="local", num_cpus=workers or default_workers(), **kw)
-            else:
-                ray.init(address=address, **kw)
+            with _installed_cwd():
+                if address == "auto":   # our "auto": a new local Ray of its own (Ray's "auto" would join one)
+                    ray.init(address="local", num_cpus=workers or default_workers(), **kw)
+                else:
+                    ray.init(address=address, **kw)
         except Exception as e:
             raise StudyError(f"--ray {address}: cannot start or reach Ray ({type(e).__name__}: {e})") from e
     try:
         cpus = int(ray.cluster_resources().get("CPU", 1))
         task = ray.remote(num_cpus=1, max_retries=RAY_RETRIES, retry_exceptions=False)(_chunk_task)
         ref = ray.put(study)
+        expected = _installation()
         todo = list(chunks(samples, chunk or 4))
         limit = in_flight or max(2 * cpus, 2)
         pending = {}
         while todo or pending:
             while todo and len(pending) < limit:
                 part = todo.pop(0)
-                pending[task.remote(ref, part)] = part
+                pending[task.remote(ref, part, expected)] = part
             ready, _ = ray.wait(list(pending), num_returns=1)
             for r in ready:
                 pending.pop(r)
