@@ -142,6 +142,8 @@ class BatchEnv:
         idx = set(stepping)
         chunks = [[i for i in c if i in idx] for c in self._chunks]
         chunks = [c for c in chunks if c]
+        if self._pool is not None and len(chunks) >= 2 and self._run_compiled(chunks):
+            return
         if self._pool is None or len(chunks) < 2:
             for c in chunks:
                 self._step_copies(c)
@@ -160,20 +162,36 @@ class BatchEnv:
         if errors:
             raise errors[0]
 
+    def _run_compiled(self, chunks):
+        """The compiled path on threads: every copy's inputs written here, then each chunk's loops in
+        one foreign call per thread (the workers run no Python: no GIL handoffs while they step),
+        then every copy's bookkeeping here. False (nothing done) unless every copy is compiled."""
+        loops = [[self.envs[i].physics.compiled_loop() for i in c] for c in chunks]
+        if any(lp is None for c in loops for lp in c):
+            return False
+        n = self.envs[chunks[0][0]]._n_sub_steps
+        futures = [self._pool.submit(cl.run_batch, c, n) for c in loops[1:]]
+        whys = [cl.run_batch(loops[0], n)] + [f.result() for f in futures]
+        for c, lc, wc in zip(chunks, loops, whys):
+            self._finish(c, lc, wc)
+        return True
+
+    def _finish(self, copies, loops, whys):
+        for i, lp, why in zip(copies, loops, whys):
+            e = self.envs[i]
+            try:
+                e.physics.compiled_done(lp, why)
+                e.task.after_step(e.physics)
+            except control.PhysicsError as err:
+                raise control.PhysicsError(f"BatchEnv copy {i}: {err}") from err
+            except Exception as err:
+                err.add_note(f"BatchEnv: copy {i}")
+                raise
+
     def _step_copies(self, copies):
         loops = [self.envs[i].physics.compiled_loop() for i in copies]
         if loops and all(lp is not None for lp in loops):     # the compiled path: one foreign call
-            whys = cl.run_batch(loops, self.envs[copies[0]]._n_sub_steps)
-            for i, lp, why in zip(copies, loops, whys):
-                e = self.envs[i]
-                try:
-                    e.physics.compiled_done(lp, why)
-                    e.task.after_step(e.physics)
-                except control.PhysicsError as err:
-                    raise control.PhysicsError(f"BatchEnv copy {i}: {err}") from err
-                except Exception as err:
-                    err.add_note(f"BatchEnv: copy {i}")
-                    raise
+            self._finish(copies, loops, cl.run_batch(loops, self.envs[copies[0]]._n_sub_steps))
             return
         for i in copies:
             e = self.envs[i]
