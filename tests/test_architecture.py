@@ -31,7 +31,7 @@ DOORS = {   # node -> the nodes it may import
     "spatial3": set(),
     "checks": set(),
     "resources": set(),
-    "data": set(),   # urvm_mj/data: shipped data sets and the scripts that converted them (stdlib + numpy)
+    "data": LAWS,   # the shipped data and its conversion scripts (derive_mjcf.py fits thrusters)
     "hydro": FOUNDATION,
     "thrusters": FOUNDATION | {"hydro"},
     "model": LAWS,

@@ -138,10 +138,16 @@ def free_joint_to_fossen(qpos, qvel):
     R00, R01, R02 = 1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)
     R10, R11, R12 = 2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)
     R20, R21, R22 = 2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)
-    lin = np.stack((R00 * v0 + R10 * v1 + R20 * v2, R01 * v0 + R11 * v1 + R21 * v2,
-                    R02 * v0 + R12 * v1 + R22 * v2), axis=-1)
+    l0 = R00 * v0 + R10 * v1 + R20 * v2
+    l1 = R01 * v0 + R11 * v1 + R21 * v2
+    l2 = R02 * v0 + R12 * v1 + R22 * v2
+    if qpos.ndim == 1:      # one state: the same numbers, assembled without stack/concatenate (~3 us)
+        e = _euler(R00, R01, R02, R10, R11, R12, R20)
+        p, w3 = qpos[:3].tolist(), qvel[3:6].tolist()
+        return (np.array((p[0], p[1], p[2], e[0], e[1], e[2])),
+                np.array((l0, l1, l2, w3[0], w3[1], w3[2])))
     eta = np.concatenate((qpos[..., :3], _euler(R00, R01, R02, R10, R11, R12, R20)), axis=-1)
-    nu = np.concatenate((lin, qvel[..., 3:6]), axis=-1)
+    nu = np.concatenate((np.stack((l0, l1, l2), axis=-1), qvel[..., 3:6]), axis=-1)
     return eta, nu
 
 

@@ -166,7 +166,7 @@ class URVMPhysics(dm_mujoco.Physics):
                                  f"the plant {p.n_thrusters}")
         else:
             v = np.zeros(p.n_thrusters) if voltage is None else np.array(voltage, dtype=float)
-            if v.shape != (p.n_thrusters,) or not np.all(np.abs(v) <= 1e10):
+            if v.shape != (p.n_thrusters,) or not all(abs(x) <= 1e10 for x in v.tolist()):   # NaN fails
                 raise ValueError(f"set_compiled_inputs: voltage must be {p.n_thrusters} finite thruster "
                                  f"voltages (V) within 1e10, got {voltage!r}")
             voltage = v
@@ -244,7 +244,8 @@ class URVMPhysics(dm_mujoco.Physics):
         try:
             if self._compiled is not None:
                 # legacy_step's forward runs in C at the end of the loop (no Python between them)
-                self._step_compiled(count(nstep, "step: n (number of steps)", minimum=1))
+                self._step_compiled(nstep if type(nstep) is int and nstep >= 1
+                                    else count(nstep, "step: n (number of steps)", minimum=1))
                 return
             elif any(callable(x) for x in self._inputs):
                 for _ in range(int(nstep)):

@@ -50,7 +50,7 @@ def _check_action(action, spec, labels):
         raise ValueError(f"action must be real numbers ({', '.join(labels())}), got {raw.dtype} values "
                          f"{raw.tolist()!r}")
     a = raw.astype(float)
-    if a.shape == spec.shape and np.all((a >= spec.minimum) & (a <= spec.maximum)):   # NaN fails both
+    if a.shape == spec.shape and _within(a, spec.minimum, spec.maximum):
         return a
     labels = labels()
     if a.shape != spec.shape:
@@ -65,6 +65,14 @@ def _check_action(action, spec, labels):
         raise ValueError(f"action[{i}] ({labels[i]}) = {a[i]:.6g} is outside the action spec "
                          f"[{spec.minimum[i]:.6g}, {spec.maximum[i]:.6g}]")
     return a
+
+
+def _within(a, lo, hi):
+    """lo <= a <= hi everywhere (NaN fails both); a vector's few numbers compared as Python floats
+    (faster than numpy's reductions, the same comparisons)."""
+    if a.ndim == 1 and lo.shape == a.shape == hi.shape:
+        return all(lo_i <= a_i <= hi_i for lo_i, a_i, hi_i in zip(lo.tolist(), a.tolist(), hi.tolist()))
+    return bool(np.all((a >= lo) & (a <= hi)))
 
 
 def raw_state(physics):
@@ -149,6 +157,8 @@ def pose_error(eta, eta0):
     ey = (cp * st * sf - sp * cf) * dx + (sp * st * sf + cp * cf) * dy + ct * sf * dz
     ez = (cp * st * cf + sp * sf) * dx + (sp * st * cf - cp * sf) * dy + ct * cf * dz
     ang = np.mod(eta[..., 3:] - eta0[..., 3:] + np.pi, 2 * np.pi) - np.pi
+    if isinstance(ex, float):    # one state: one array from six floats
+        return np.array([ex, ey, ez, *ang.tolist()])
     return np.concatenate((_vector([ex, ey, ez]), ang), axis=-1)
 
 
@@ -167,15 +177,22 @@ def _norm3(v):
 
 
 GAUSSIAN_SCALE = np.sqrt(-2 * np.log(0.1))   # dm_control's gaussian sigmoid, value 0.1 at the margin
+_GAUSSIAN_SCALE = float(GAUSSIAN_SCALE)
 
 
 def _tolerance(x, bounds, margin):
     """``dm_control.utils.rewards.tolerance(x, bounds, margin, sigmoid="gaussian")`` with its
     operations on an array (tests/env/test_tasks.py checks the bits against it), without its
-    per-call overhead: x a float or an array, always evaluated as an array (on a numpy scalar the
-    square rounds differently from the array square now and then, and a lone state would not give
-    a batch's bits)."""
+    per-call overhead: x a float or an array. A Python float (one state) runs the same operations
+    on floats: IEEE arithmetic, the square as d * d (the array square's bits; on a numpy scalar
+    ``** 2`` rounds differently now and then) and numpy's exp (its bits for an array element), so
+    a lone state gives a batch's bits; anything else is evaluated as an array."""
     lower, upper = bounds
+    if type(x) is float:
+        if lower <= x <= upper:
+            return 1.0
+        d = ((lower - x) if x < lower else (x - upper)) / margin * _GAUSSIAN_SCALE
+        return float(np.exp(-0.5 * (d * d)))
     a = np.array([x]) if np.ndim(x) == 0 else x
     in_bounds = np.logical_and(lower <= a, a <= upper)
     d = np.where(a < lower, lower - a, a - upper) / margin
@@ -263,7 +280,7 @@ class URVMTask(base.Task):
         a = np.asarray(actions)
         if a.dtype.kind in "biuf":
             a = a.astype(float)
-            if np.all((a >= spec.minimum) & (a <= spec.maximum)):
+            if _within(a, spec.minimum, spec.maximum):
                 return a
         _before_each(tasks, physics, actions)      # raises the bad copy's error, naming it
         raise AssertionError("unreachable: a batch of actions failed the check but no copy's did")

@@ -2,7 +2,7 @@
 ``run`` -> an ``Outcome`` (status, message, series, wall time); ``run_many`` runs a list of them on
 threads. Each run builds its own Plant and StationKeeper and shares nothing mutable with the others,
 and the compiled loop releases the GIL, so the outcomes are the same bits whatever the thread count
-(tests/loop/test_batch.py) and two threads run ~2x as many loops as one on two cores
+(tests/loop/test_run_many.py) and two threads run ~2x as many loops as one on two cores
 (``urvm-mj bench control``).
 
 A run that diverges or raises is an Outcome with status "diverged" / "error" and the message, never

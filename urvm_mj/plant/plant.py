@@ -187,6 +187,8 @@ class Plant:
         self._v_adr = np.array([m.jnt_dofadr[j] for j in h.arm_joint_ids], dtype=int)
         self._thr_adr = np.array([t.act_adr for t in h.thrusters], dtype=int)
         self._thr_act = np.array([t.actuator_id for t in h.thrusters], dtype=int)
+        for a in (self._q_adr, self._v_adr, self._thr_adr, self._thr_act):
+            a.setflags(write=False)       # handed out as they are (read-only): no copy per call
         self.joint_names = tuple(m.joint(j).name for j in h.arm_joint_ids)
         self.thruster_names = tuple(t.name for t in h.thrusters)
         self._inputs = (np.zeros(self.n_joints), np.zeros(self.n_thrusters), np.zeros(6))
@@ -268,15 +270,18 @@ class Plant:
         """True when the vehicle has a free joint (False for ``fixed_base``)."""
         return self._free
 
-    # Where the state lives in MjData, for code that steps the model itself (batch, env). Copies.
-    qpos_adr = property(lambda self: self._q_adr.copy(),
-                        doc="Addresses of the arm joints in ``data.qpos`` (state order q1..qn).")
-    dof_adr = property(lambda self: self._v_adr.copy(),
-                       doc="Addresses of the arm joints in ``data.qvel`` / ``qfrc_*`` (state order).")
-    thruster_actuator_ids = property(lambda self: self._thr_act.copy(),
-                                     doc="Actuator ids of the thrusters (``data.ctrl`` of each voltage).")
-    thruster_act_adr = property(lambda self: self._thr_adr.copy(),
-                                doc="``data.act`` address of each thruster's [Omega, u_a] pair.")
+    # Where the state lives in MjData, for code that steps the model itself (batch, env, loop).
+    # Read-only arrays (they are on the hot path of the env's observations: no copy per call).
+    qpos_adr = property(lambda self: self._q_adr,
+                        doc="Addresses of the arm joints in ``data.qpos`` (state order q1..qn); read-only.")
+    dof_adr = property(lambda self: self._v_adr,
+                       doc="Addresses of the arm joints in ``data.qvel`` / ``qfrc_*`` (state order); "
+                           "read-only.")
+    thruster_actuator_ids = property(lambda self: self._thr_act,
+                                     doc="Actuator ids of the thrusters (``data.ctrl`` of each voltage); "
+                                         "read-only.")
+    thruster_act_adr = property(lambda self: self._thr_adr,
+                                doc="``data.act`` address of each thruster's [Omega, u_a] pair; read-only.")
 
     @property
     def timestep(self):

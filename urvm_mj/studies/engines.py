@@ -48,9 +48,9 @@ def _installation():
     the same package as the driver, or its rows would come from another build (e.g. the Python
     fallback of a source tree without the compiled library: the same physics to rounding, not the
     same bits)."""
-    import urvm_mj
-    from urvm_mj import native
-    return os.path.dirname(os.path.abspath(urvm_mj.__file__)), bool(native.available()[0])
+    from .. import native
+    package = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))     # .../urvm_mj
+    return package, bool(native.available()[0])
 
 
 def _chunk_task(study, samples, expected=None):

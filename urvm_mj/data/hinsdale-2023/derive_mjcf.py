@@ -3,6 +3,8 @@
 
 Run ``python urvm_mj/data/hinsdale-2023/derive_mjcf.py`` to print them; the MJCF carries the
 printed values (tests/plant/test_bluerov2.py checks the file against this script).
+``--heavy`` writes mjcf/bluerov2-heavy-alpha5.xml: that file plus the 8 T200 thrusters of a BlueROV2
+Heavy with a Healey fit to the T200's bollard thrust (tests/plant/test_bluerov2_heavy.py checks it).
 
 Their frames are z up (vehicle FLU: x forward, y port, z up). Ours are z down (FRD). The vehicle
 is converted with C = diag(1, -1, -1) (180 deg about x): points p' = C p, inertia I' = C I C.
@@ -169,7 +171,147 @@ def fmt(v):
     return " ".join(f"{x:.10g}" for x in np.ravel(v))
 
 
+# -- The BlueROV2 Heavy variant: the same vehicle and arm plus 8 T200 thrusters -------------------------
+# ``python derive_mjcf.py --heavy`` writes mjcf/bluerov2-heavy-alpha5.xml from mjcf/bluerov2-alpha5.xml
+# (the base file stays the one source of the vehicle and arm; tests/plant/test_bluerov2_heavy.py checks
+# that the shipped heavy file is exactly what this gives).
+#
+# Layout (FLU, the authors' frame; converted with C like every other point). Horizontal thrusters at
+# (+-0.14, +-0.10, 0) yawed +-45 deg, vertical ones at (+-0.12, +-0.22, 0): the BlueROV2 Heavy frame
+# geometry as commonly used in open models (e.g. HippoCampus' bluerov xacro for the horizontal ones),
+# not measured on the Hinsdale vehicle; uncertain by ~1-2 cm, the heights (z) by more (docs/platform.md).
+# Directions are those of positive voltage; the Healey law is odd, so flipping one only flips its sign.
+S = np.sqrt(0.5)
+HEAVY_THRUSTERS = (   # name, position FLU (m), thrust direction FLU
+    ("t1_front_stbd", (0.14, -0.10, 0.0), (S, S, 0.0)),
+    ("t2_front_port", (0.14, 0.10, 0.0), (S, -S, 0.0)),
+    ("t3_rear_stbd", (-0.14, -0.10, 0.0), (S, -S, 0.0)),
+    ("t4_rear_port", (-0.14, 0.10, 0.0), (S, S, 0.0)),
+    ("t5_front_stbd_vert", (0.12, -0.22, 0.0), (0.0, 0.0, -1.0)),
+    ("t6_front_port_vert", (0.12, 0.22, 0.0), (0.0, 0.0, -1.0)),
+    ("t7_rear_stbd_vert", (-0.12, -0.22, 0.0), (0.0, 0.0, -1.0)),
+    ("t8_rear_port_vert", (-0.12, 0.22, 0.0), (0.0, 0.0, -1.0)),
+)
+# T200 bollard thrust at 16 V, full throttle (Blue Robotics' published table, figures from memory:
+# ~5.1 kgf forward, ~4.1 kgf reverse). The Healey law is exactly odd (thrusters/healey.py), so it
+# cannot give the forward/reverse asymmetry: it is fitted to their mean, 4.6 kgf, both ways.
+T200_VOLTAGE = 16.0
+T200_BOLLARD_KGF = (5.1, 4.1)
+T200_THRUST = 0.5 * sum(T200_BOLLARD_KGF) * G
+T200_TIME_CONSTANT = 0.15     # s: time to 63.2 % of the steady thrust after a 0 -> 16 V step from rest
+
+
+def bollard_steady(p, voltage, rho=RHO):
+    """(Omega, u_a, thrust) of the Healey thruster ``p`` held at ``voltage`` with the shroud at rest
+    (u0 = 0): u_a_dot = 0 gives k4 u_a^2 = thrust, and on u_a = r u_p that fixes r independently of
+    Omega (thrust and tau_L scale with Omega^2); Omega_dot = 0 is then k1 Omega + kh tau_L = k2 v_a."""
+    from scipy.optimize import brentq
+
+    from urvm_mj.thrusters import propeller_loads
+    up1 = 0.7 * p.prop_radius / p.gear_ratio
+    r = brentq(lambda r: propeller_loads(p, rho, 1.0, r * up1)[0] - p.k4 * (r * up1) ** 2, 0.0, 50.0,
+               xtol=1e-15)
+    c_t, c_l = (float(x) for x in propeller_loads(p, rho, 1.0, r * up1))
+    v = abs(voltage)
+    om = 2 * p.k2 * v / (p.k1 + np.sqrt(p.k1 ** 2 + 4 * p.kh * c_l * p.k2 * v))   # positive root
+    return np.sign(voltage) * om, np.sign(voltage) * r * up1 * om, np.sign(voltage) * c_t * om ** 2
+
+
+def step_rise_time(p, voltage=T200_VOLTAGE, rho=RHO, dt=1e-4, t_end=2.0):
+    """Time to 63.2 % of the steady bollard thrust after a 0 -> ``voltage`` step from rest (RK4)."""
+    from urvm_mj.thrusters import propeller_loads, thruster_derivatives
+
+    def f(x):
+        od, ud, _ = thruster_derivatives(p, rho, x[0], x[1], voltage, 0.0)
+        return np.array([od, ud])
+    target = 0.632 * bollard_steady(p, voltage, rho)[2]
+    x, t, thrust = np.zeros(2), 0.0, 0.0
+    while t < t_end:
+        k1 = f(x)
+        k2 = f(x + 0.5 * dt * k1)
+        k3 = f(x + 0.5 * dt * k2)
+        k4 = f(x + dt * k3)
+        x, t = x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4), t + dt
+        prev, thrust = thrust, float(propeller_loads(p, rho, x[0], x[1])[0])
+        if thrust >= target:   # linear interpolation inside the step: continuous in the parameters
+            return t - dt * (thrust - target) / (thrust - prev)
+    raise RuntimeError(f"thrust did not reach 63.2 % of its steady value within {t_end} s")
+
+
+def t200_params():
+    """The T200 as a Healey thruster. Kept from the thesis' thruster (Appendix E.3): the propeller and
+    duct (prop_radius 0.0381 m = the T200's 76 mm propeller, pitch, tunnel area, k3, k4, cl_max, cd_max)
+    and the motor's split between back-emf damping k1 and load kh; gear_ratio 1 (the T200 is
+    direct-drive). Fitted: the voltage gain (k2 -> c k2) to the bollard thrust T200_THRUST at 16 V, and
+    one common time scale s of the motor (k1, k2, kh -> s k1, s k2, s kh, which leaves every steady state
+    unchanged) to T200_TIME_CONSTANT."""
+    from dataclasses import replace
+
+    from scipy.optimize import brentq
+
+    from urvm_mj.thrusters import HealeyParams
+    base = replace(HealeyParams(), gear_ratio=1.0)
+
+    def params(c, s):
+        return replace(base, k1=s * base.k1, k2=s * c * base.k2, kh=s * base.kh)
+
+    def thrust_err(c):
+        return bollard_steady(params(c, 1.0), T200_VOLTAGE)[2] - T200_THRUST
+    c = brentq(thrust_err, 1e-3, 1e3, xtol=1e-14)
+    s = brentq(lambda s: step_rise_time(params(c, s)) - T200_TIME_CONSTANT, 5e-3, 0.5, xtol=1e-15)
+    return params(c, s)
+
+
+def _heavy_pieces():
+    sites, actuators = [], []
+    for name, pos, d in HEAVY_THRUSTERS:
+        sites.append(f'      <site name="{name}" pos="{fmt(C @ np.array(pos))}" '
+                     f'zaxis="{fmt(C @ np.array(d))}"/>')
+        actuators.append(f'    <general name="{name}" site="{name}" gear="0 0 1 0 0 0" dyntype="user" '
+                         'actdim="2" gaintype="fixed" gainprm="0" biastype="user"/>')
+    return sites, actuators
+
+
+def heavy_xml(base_text, params=None):
+    """mjcf/bluerov2-heavy-alpha5.xml: ``base_text`` (mjcf/bluerov2-alpha5.xml) with the 8 thruster sites
+    on the vehicle, their Healey actuators and the fitted T200 parameters; nothing else changes."""
+    p = t200_params() if params is None else params
+    sites, actuators = _heavy_pieces()
+    anchors = ('      <site name="imu" pos="0 0 0" size="0.01"/>\n', "  </actuator>\n",
+               '    <numeric name="urvm:fluid:density" data="997"/>\n',
+               '<mujoco model="bluerov2-alpha5-hinsdale2023">')
+    for a in anchors:
+        if base_text.count(a) != 1:
+            raise ValueError(f"bluerov2-alpha5.xml: anchor {a.strip()!r} not found exactly once")
+    head = ("<!--\n  GENERATED by urvm_mj/data/hinsdale-2023/derive_mjcf.py --heavy from "
+            "bluerov2-alpha5.xml:\n"
+            "  that vehicle and arm plus the 8 T200 thrusters of a BlueROV2 Heavy (docs/platform.md,\n"
+            "  'BlueROV2 Heavy'). Edit the base file or the script, not this one.\n-->\n")
+    text = head + base_text
+    text = text.replace(anchors[3], '<mujoco model="bluerov2-heavy-alpha5">')
+    text = text.replace(anchors[0], anchors[0] + "      <!-- T200 thrusters: thrust along each site's z axis "
+                        "(positive voltage) -->\n" + "\n".join(sites) + "\n")
+    text = text.replace(anchors[1], "    <!-- T200 thrusters (Healey): ctrl = armature voltage (V) -->\n"
+                        + "\n".join(actuators) + "\n" + anchors[1])
+    text = text.replace(anchors[2], anchors[2] + "    <!-- T200, Healey parameters fitted by "
+                        "derive_mjcf.t200_params: k1 k2 kh k3 k4 prop_radius gear_ratio pitch "
+                        "tunnel_area cl_max cd_max -->\n"
+                        f'    <numeric name="urvm:thruster" data="{fmt(p.as_vector())}"/>\n')
+    return text
+
+
 if __name__ == "__main__":
+    import sys
+    from pathlib import Path
+    if "--heavy" in sys.argv:
+        root = Path(__file__).resolve().parents[3] / "mjcf"
+        p = t200_params()
+        base = (root / "bluerov2-alpha5.xml").read_text()
+        (root / "bluerov2-heavy-alpha5.xml").write_text(heavy_xml(base, p))
+        om, ua, T = bollard_steady(p, T200_VOLTAGE)
+        print("T200", fmt(p.as_vector()), f"\n  16 V bollard: {T:.4f} N, Omega {om:.2f} rad/s, "
+              f"u_a {ua:.4f} m/s, rise {step_rise_time(p):.4f} s")
+        sys.exit()
     v = vehicle()
     print("vehicle", {k: (fmt(x) if np.ndim(x) else x) for k, x in v.items()})
     Ct, rot = box_drag()
