@@ -5,7 +5,7 @@ steps the plant: C from qpos/qvel with urvm_mj.state's operations, or Python. Th
 same but not all their functions: numpy's arctan2 and hypot differ from the C library's in the last
 bit for ~8% / ~0.6% of arguments (measured), so an Euler angle of the Measurement can differ by an
 ulp and the runs agree to rounding, not always bit for bit. (Compiled runs among themselves are
-bit-identical: tests/loop/test_batch.py.)"""
+bit-identical: tests/loop/test_run_many.py.)"""
 import numpy as np
 import pytest
 
