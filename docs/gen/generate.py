@@ -16,6 +16,7 @@ page shows, ``all`` every PNG of the run, ``none`` none.
 import argparse
 import datetime as dt
 import fnmatch
+import functools
 import json
 import os
 import platform
@@ -53,8 +54,10 @@ def _git(*args):
     return r.stdout.strip() if r.returncode == 0 else None
 
 
+@functools.lru_cache(maxsize=None)
 def commit():
-    """HEAD's hash, with ``+ uncommitted changes`` when the tracked files differ from it."""
+    """HEAD's hash, with ``+ uncommitted changes`` when the tracked files differ from it; taken
+    once, before this script writes anything (its own pages would otherwise count as changes)."""
     head = _git("rev-parse", "HEAD")
     if head is None:
         return "unknown (not a git checkout)"
@@ -257,6 +260,7 @@ def main(argv=None):
     if not args.runs and not args.bench:
         ap.error("nothing to do: give --runs DIR and/or --bench FILE.json")
     docs = Path(args.docs)
+    commit()
     written = []
     if args.runs:
         runs = find_runs(args.runs)
