@@ -79,3 +79,15 @@ def pilot(option, n_joints, random=None):
     return SinusoidTorque(amplitude=tuple(random.uniform(0.0, amax)),
                           frequency=tuple(random.uniform(*RANDOM_PILOT_FREQUENCY, size=n_joints)),
                           phase=tuple(random.uniform(0.0, 2.0 * np.pi, size=n_joints)))
+
+
+def profile(x):
+    """An input of the run as a function of t: a callable as it is, None (zero) as None, anything
+    else a constant held for the whole run (``tau=[1, 0, 0]``; the Plant checks its values)."""
+    if x is None or callable(x):
+        return x
+    value = np.array(x)     # a copy: the caller's list may change while we run
+
+    def constant(t):
+        return value
+    return constant

@@ -57,24 +57,12 @@ class NativeRefused(ValueError):
     """The compiled controller cannot take this configuration (the message names what)."""
 
 
-_lib_state = {"lib": None}
-
-
 def library():
     """The ctypes library with the controller symbols; raises urvm_mj.native.NativeUnavailable."""
-    if _lib_state["lib"] is not None:
-        return _lib_state["lib"]
-    from ..native import NativeUnavailable, load
-    lib = load()
-    if not hasattr(lib, "urvm_ctl_new"):
-        raise NativeUnavailable("the native library has no compiled controller (urvm_ctl_* symbols): rebuild "
-                                "urvm-mj (pip install --force-reinstall --no-deps --no-build-isolation .)")
-    if lib.urvm_ctl_abi() != ABI or lib.urvm_ctl_model_record() != M_REC:
-        raise NativeUnavailable(f"the native controller has ABI {lib.urvm_ctl_abi()} / record "
-                                f"{lib.urvm_ctl_model_record()}, this module expects {ABI} / {M_REC}: "
-                                f"rebuild urvm-mj")
+    from ..native import bind
     P, I, D = ctypes.c_void_p, ctypes.c_int, ctypes.c_double
-    signatures = {   # urvm_ctl_<name>: (restype, argtypes), as declared in urvm_control.c
+    return bind("ctl", "controller", {"urvm_ctl_abi": ABI, "urvm_ctl_model_record": M_REC}, {
+        # urvm_ctl_<name>: (restype, argtypes), as declared in urvm_control.c
         "new": (P, (P, I, P, I)),
         "free": (None, (P,)),
         "reset": (None, (P,)),
@@ -93,12 +81,7 @@ def library():
         "bench": (I, (P, P, I, I, P)),
         "drive": (I, (P, D, P, P, P, P, I, I, P)),
         "due": (I, (P, D)),
-    }
-    for name, (res, args) in signatures.items():
-        fn = getattr(lib, "urvm_ctl_" + name)
-        fn.restype, fn.argtypes = res, args
-    _lib_state["lib"] = lib
-    return lib
+    })
 
 
 def available():
@@ -345,14 +328,9 @@ class NativeKeeper:
 
     def _open(self):
         self.lib = library()
-        handle = self.lib.urvm_ctl_new(_addr(self.mbuf), self.mbuf.size, _addr(self.cbuf), self.cbuf.size)
-        if not handle:
-            raise MemoryError("urvm_ctl_new failed (out of memory or an inconsistent buffer)")
-        self.handle = ctypes.c_void_p(handle)
+        self.handle, self.diag = _new_controller(self.lib, self.mbuf, self.cbuf)
         self._free = self.lib.urvm_ctl_free
         nd, h, n = self.nd, self.h, self.n
-        size = self.lib.urvm_ctl_diag_size(self.handle)
-        self.diag = _view(self.lib.urvm_ctl_diag(self.handle), size)
         # the C controller reads its target here (Python-owned memory: a view of it stays valid)
         self.target = np.zeros(6)
         self.lib.urvm_ctl_bind_target(self.handle, self.target.ctypes.data)
@@ -527,13 +505,8 @@ class NativeDriver:
         self.h = driver.thrusters.n
         self.thrusters = driver.thrusters
         self.lib = library()
-        handle = self.lib.urvm_ctl_new(_addr(self.mbuf), self.mbuf.size, _addr(self.cbuf), self.cbuf.size)
-        if not handle:
-            raise MemoryError("urvm_ctl_new failed (out of memory or an inconsistent buffer)")
-        self.handle = ctypes.c_void_p(handle)
+        self.handle, self.diag = _new_controller(self.lib, self.mbuf, self.cbuf)
         self._free = self.lib.urvm_ctl_free
-        size = self.lib.urvm_ctl_diag_size(self.handle)
-        self.diag = _view(self.lib.urvm_ctl_diag(self.handle), size)
         o = np.cumsum([0, 0, 0, 6, 6, 6, self.h, self.h, self.h, self.h])
         self.layout = {k: slice(o[i], o[i + 1]) for i, k in enumerate(
             ("s", "k", "f_hat", "error_body", "wrench_cmd", "thrust_cmd", "ua_est", "omega_d", "voltage"))}
@@ -566,6 +539,16 @@ class NativeDriver:
             raise ValueError(f"ThrustController: time went backwards ({float(self.state()[11])} -> {t}); "
                              f"call reset()")
         raise RuntimeError(f"urvm_ctl_drive failed with code {rc}")
+
+
+def _new_controller(lib, mbuf, cbuf):
+    """(handle, view of its diagnostics) of a C controller built from packed model and controller
+    buffers (a StationKeeper's or a ThrusterDriver's)."""
+    handle = lib.urvm_ctl_new(_addr(mbuf), mbuf.size, _addr(cbuf), cbuf.size)
+    if not handle:
+        raise MemoryError("urvm_ctl_new failed (out of memory or an inconsistent buffer)")
+    handle = ctypes.c_void_p(handle)
+    return handle, _view(lib.urvm_ctl_diag(handle), lib.urvm_ctl_diag_size(handle))
 
 
 def _view(address, n):

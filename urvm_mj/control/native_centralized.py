@@ -25,30 +25,14 @@ CC_LEN = 12
 MAX_DOFS = 4096
 _RC_SINGULAR, _RC_NONFINITE, _RC_RNEA, _RC_RANK, _RC_DRIVER = 3, 2, 4, 5, 10
 
-_lib_state = {"lib": None}
-
-
 def library():
     """The ctypes library with the urvm_cen_* symbols; raises urvm_mj.native.NativeUnavailable."""
-    if _lib_state["lib"] is not None:
-        return _lib_state["lib"]
-    from ..native import NativeUnavailable
-    lib = _ctl_library()
-    if not hasattr(lib, "urvm_cen_new"):
-        raise NativeUnavailable("the native library has no compiled centralized controller (urvm_cen_* "
-                                "symbols): rebuild urvm-mj (pip install --force-reinstall --no-deps "
-                                "--no-build-isolation .)")
-    if lib.urvm_cen_abi() != ABI:
-        raise NativeUnavailable(f"the native centralized controller has ABI {lib.urvm_cen_abi()}, this "
-                                f"module expects {ABI}: rebuild urvm-mj")
+    from ..native import bind
+    _ctl_library()       # the controller's part first: the centralized one drives its thrusters
     P, I = ctypes.c_void_p, ctypes.c_int
-    for name, (res, args) in {"new": (P, (P, I, P, I)), "free": (None, (P,)), "update": (I, (P, P, P, P)),
-                              "out_size": (I, (P,)), "in_size": (I, (P,)),
-                              "bench": (I, (P, P, P, I, P, P))}.items():
-        fn = getattr(lib, "urvm_cen_" + name)
-        fn.restype, fn.argtypes = res, args
-    _lib_state["lib"] = lib
-    return lib
+    return bind("cen", "centralized controller", {"urvm_cen_abi": ABI}, {
+        "new": (P, (P, I, P, I)), "free": (None, (P,)), "update": (I, (P, P, P, P)),
+        "out_size": (I, (P,)), "in_size": (I, (P,)), "bench": (I, (P, P, P, I, P, P))})
 
 
 def pack_centralized(ctl):

@@ -177,10 +177,15 @@ class BatchEnv:
         return True
 
     def _finish(self, copies, loops, whys):
-        for i, lp, why in zip(copies, loops, whys):
+        """After the compiled loops ran: every copy's bookkeeping (``compiled_done``, ``after_step``)."""
+        self._each(copies, lambda e, k: e.physics.compiled_done(loops[k], whys[k]))
+
+    def _each(self, copies, advance):
+        """``advance(env, k)`` and ``after_step`` for the k-th of ``copies``; an error names the copy."""
+        for k, i in enumerate(copies):
             e = self.envs[i]
             try:
-                e.physics.compiled_done(lp, why)
+                advance(e, k)
                 e.task.after_step(e.physics)
             except control.PhysicsError as err:
                 raise control.PhysicsError(f"BatchEnv copy {i}: {err}") from err
@@ -192,17 +197,8 @@ class BatchEnv:
         loops = [self.envs[i].physics.compiled_loop() for i in copies]
         if loops and all(lp is not None for lp in loops):     # the compiled path: one foreign call
             self._finish(copies, loops, cl.run_batch(loops, self.envs[copies[0]]._n_sub_steps))
-            return
-        for i in copies:
-            e = self.envs[i]
-            try:
-                e.physics.step(e._n_sub_steps)
-                e.task.after_step(e.physics)
-            except control.PhysicsError as err:
-                raise control.PhysicsError(f"BatchEnv copy {i}: {err}") from err
-            except Exception as err:
-                err.add_note(f"BatchEnv: copy {i}")
-                raise
+        else:
+            self._each(copies, lambda e, k: e.physics.step(e._n_sub_steps))
 
     def _observe(self):
         obs = self._cls.batch_observation(self.tasks, self.physics)

@@ -3,9 +3,8 @@
 error much later) and which thruster an index or name means (-1 would silently be the last)."""
 import numbers
 
-import numpy as np
-
 from ..checks import step_count
+from ..scenarios import profile  # noqa: F401  (re-exported: an experiment's inputs of t)
 
 
 def steps(duration, timestep, name="duration"):
@@ -25,15 +24,3 @@ def thruster_index(thruster, names):
         raise ValueError(f"thruster must be an index 0..{len(names) - 1} or a name of {names}, "
                          f"got {thruster!r}")
     return int(thruster)
-
-
-def profile(x):
-    """An input of the run as a function of t: a callable as it is, None (zero) as None, anything
-    else a constant held for the whole run (``tau=[1, 0, 0]``; the Plant checks its values)."""
-    if x is None or callable(x):
-        return x
-    value = np.array(x)     # a copy: the caller's list may change while we run
-
-    def constant(t):
-        return value
-    return constant

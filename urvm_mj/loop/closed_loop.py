@@ -203,7 +203,7 @@ def raise_failure(plant, loop, why, *, keeper=None, drive=None, current_known=Fa
     the plant left (and evaluated) at its state before the failing step."""
     from .. import native
     from ..plant import SimulationDiverged
-    tau = _pilot_value(loop, plant, loop.k)
+    tau = loop.tau_out[:plant.n_joints].copy()      # the pilot at the failed index
     volts = loop.volts.copy() if plant.n_thrusters else None
     if why == cl.WHY_CURRENT:
         e = native.take_current_error(plant.model, plant.data)
@@ -233,21 +233,6 @@ def raise_failure(plant, loop, why, *, keeper=None, drive=None, current_known=Fa
             sensors.apply(meas.t, truth)
         raise ValueError(f"closed_loop: the sensors failed at t = {meas.t} s")
     raise RuntimeError(f"closed_loop: the compiled loop failed (code {why}) at t = {plant.time} s")
-
-
-def _pilot_value(loop, plant, k):
-    """tau at step index k, as the C loop evaluates it."""
-    L, p, n, t = loop.L, loop.pilot_array, plant.n_joints, plant.time
-    if L.pilot_kind == cl.PILOT_TABLE:
-        return p.reshape(L.pilot_rows, n)[min(k, L.pilot_rows - 1)].copy()
-    if L.pilot_kind == cl.PILOT_PIECEWISE:
-        nb = int(p[0])
-        i = int(np.sum(p[1:1 + nb] < t))
-        return p[1 + nb + i * n:1 + nb + (i + 1) * n].copy()
-    if L.pilot_kind == cl.PILOT_SINUSOID:
-        a, f, ph, off = p[:n], p[n:2 * n], p[2 * n:3 * n], p[3 * n:]
-        return off + a * np.sin(2 * np.pi * f * t + ph)
-    return np.zeros(n)
 
 
 def _refresh(plant, tau, volts):

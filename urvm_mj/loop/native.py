@@ -31,32 +31,16 @@ class UrvmLoop(ctypes.Structure):
                 ("ndiag", _I), ("rec_cap", _I), ("nrec", _I),
                 ("tv", _P), ("last_wrench", _P), ("has_last_wrench", _I),
                 ("k", _LL), ("n_total", _LL), ("why", _I), ("code", _I),
-                ("work", _P), ("tau_out", _P), ("forward_after", _I), ("eta_nu_out", _P)]
-
-
-_state = {"lib": None}
+                ("work", _P), ("tau_out", _P), ("forward_after", _I)]
 
 
 def library():
     """The native library with the loop symbols (raises urvm_mj.native.NativeUnavailable)."""
-    if _state["lib"] is not None:
-        return _state["lib"]
-    from ..native import NativeUnavailable, load
-    lib = load()
-    if not hasattr(lib, "urvm_loop_run"):
-        raise NativeUnavailable("the native library has no compiled closed loop (urvm_loop_* symbols): "
-                                "rebuild urvm-mj (pip install --force-reinstall --no-deps "
-                                "--no-build-isolation .)")
-    if lib.urvm_loop_abi() != ABI or lib.urvm_loop_struct_size() != ctypes.sizeof(UrvmLoop):
-        raise NativeUnavailable(f"the native closed loop has ABI {lib.urvm_loop_abi()} / record "
-                                f"{lib.urvm_loop_struct_size()} bytes, this module expects {ABI} / "
-                                f"{ctypes.sizeof(UrvmLoop)}: rebuild urvm-mj")
-    lib.urvm_loop_run.restype = _I
-    lib.urvm_loop_run.argtypes = (ctypes.POINTER(UrvmLoop), _LL, _I)
-    lib.urvm_loop_run_batch.restype = _I
-    lib.urvm_loop_run_batch.argtypes = (ctypes.POINTER(ctypes.POINTER(UrvmLoop)), _I, _LL, _P)
-    _state["lib"] = lib
-    return lib
+    from ..native import bind
+    expected = {"urvm_loop_abi": ABI, "urvm_loop_struct_size": ctypes.sizeof(UrvmLoop)}
+    return bind("loop", "closed loop", expected,
+                {"run": (_I, (ctypes.POINTER(UrvmLoop), _LL, _I)),
+                 "run_batch": (_I, (ctypes.POINTER(ctypes.POINTER(UrvmLoop)), _I, _LL, _P))})
 
 
 def _ints(x):
@@ -155,8 +139,6 @@ class NativeLoop:
         L.work = self._ptr(self.work)
         self.tau_out = np.zeros(max(n, 1))
         L.tau_out = self._ptr(self.tau_out)
-        self.eta_nu_out = np.zeros(12)     # the final [eta, nu], formed in C (fossen) after each run
-        L.eta_nu_out = self._ptr(self.eta_nu_out)
         L.forward_after = 0
         self.L = L
         self._ref = ctypes.byref(L)

@@ -8,13 +8,7 @@ import numpy as np
 
 from ..control import Measurement, pose_error_body
 from ..records import record, stack, state_record
-
-
-def _profile(x):
-    if x is None or callable(x):
-        return x
-    value = np.array(x)
-    return lambda t: value
+from ..scenarios import profile
 
 
 def sensed(sensors, m):
@@ -29,7 +23,7 @@ def sensed(sensors, m):
 def reference_loop(plant, n, tau, *, keeper=None, current_known=True, record_every=10, series="full",
                    progress=None, sensors=None, drive=None):
     """``n`` steps of ``plant`` (see ``closed_loop``); the series of ``closed_loop``."""
-    tau = _profile(np.zeros(plant.n_joints) if tau is None else tau)
+    tau = profile(np.zeros(plant.n_joints) if tau is None else tau)
     eta0 = plant.state.eta.copy()
     Lam = plant.thruster_map() if plant.n_thrusters else None
     known = plant.current if current_known else None

@@ -121,6 +121,33 @@ def load():
         return lib
 
 
+_bound = {}     # prefix -> the library with that part's signatures set
+
+
+def bind(prefix, what, expected, signatures):
+    """The plugin library with the ``urvm_<prefix>_*`` functions of one compiled part (the
+    controller, the closed loop, ...) typed, once per process. ``expected``: {function: value} the
+    part's build must report (its ABI, its record sizes); ``signatures``: {name: (restype,
+    argtypes)} of ``urvm_<prefix>_<name>``. Raises NativeUnavailable naming what is missing or
+    mismatched (the remedy is a rebuild)."""
+    if prefix in _bound:
+        return _bound[prefix]
+    lib = load()
+    rebuild = "rebuild urvm-mj (pip install --force-reinstall --no-deps --no-build-isolation .)"
+    missing = [f for f in list(expected) + [f"urvm_{prefix}_{n}" for n in signatures] if not hasattr(lib, f)]
+    if missing:
+        raise NativeUnavailable(f"the native library has no compiled {what} ({missing[0]} and other "
+                                f"urvm_{prefix}_* symbols): {rebuild}")
+    got = {f: getattr(lib, f)() for f in expected}
+    if got != expected:
+        raise NativeUnavailable(f"the native {what} reports {got}, this module expects {expected}: {rebuild}")
+    for name, (res, args) in signatures.items():
+        fn = getattr(lib, f"urvm_{prefix}_{name}")
+        fn.restype, fn.argtypes = res, args
+    _bound[prefix] = lib
+    return lib
+
+
 def available():
     """(True, "") when the plugin loads, else (False, why)."""
     try:

@@ -33,12 +33,19 @@ def _finite(x, where):
 
 
 class Dimension:
-    """One named parameter of a space."""
+    """One named parameter of a space. A random dimension (``random = True``) maps the sample's two
+    uniforms to its value with ``value(u1, u2)``; a grid (``random = False``) lists its values."""
     name: str
     random = True
 
-    def value(self, u1, u2):
-        raise NotImplementedError
+
+def _range(dim, kind, low_bound=-math.inf):
+    """The checked (low, high) of a ranged dimension: finite, low_bound < low < high."""
+    lo = _finite(dim.low, f"{kind} {dim.name!r}: low")
+    hi = _finite(dim.high, f"{kind} {dim.name!r}: high")
+    if not low_bound < lo < hi:
+        need = "low < high" if low_bound == -math.inf else f"{low_bound:g} < low < high"
+        raise ValueError(f"{kind} {dim.name!r}: need {need}, got low={lo}, high={hi}")
 
 
 @dataclass(frozen=True)
@@ -63,10 +70,7 @@ class Uniform(Dimension):
 
     def __post_init__(self):
         _name(self.name, "Uniform")
-        lo = _finite(self.low, f"Uniform {self.name!r}: low")
-        hi = _finite(self.high, f"Uniform {self.name!r}: high")
-        if not lo < hi:
-            raise ValueError(f"Uniform {self.name!r}: need low < high, got low={lo}, high={hi}")
+        _range(self, "Uniform")
 
     def value(self, u1, u2):
         return self.low + (self.high - self.low) * u2
@@ -81,10 +85,7 @@ class LogUniform(Dimension):
 
     def __post_init__(self):
         _name(self.name, "LogUniform")
-        lo = _finite(self.low, f"LogUniform {self.name!r}: low")
-        hi = _finite(self.high, f"LogUniform {self.name!r}: high")
-        if not 0 < lo < hi:
-            raise ValueError(f"LogUniform {self.name!r}: need 0 < low < high, got low={lo}, high={hi}")
+        _range(self, "LogUniform", low_bound=0.0)
 
     def value(self, u1, u2):
         a, b = math.log(self.low), math.log(self.high)

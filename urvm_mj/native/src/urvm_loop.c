@@ -68,10 +68,10 @@ typedef struct {
   long long k, n_total;          /* next step index; the index of the last sample (no step after it) */
   int why, code;                 /* the failure (WHY_*) and the controller's code */
   double* work;                  /* 1 + nq + 2 nv + na + 2 (input size + 12 + 2 n + h) doubles, caller's */
-  double* tau_out;               /* n or NULL: the pilot's torques at the time the run stopped at */
+  double* tau_out;               /* n or NULL: the pilot's torques where the run stopped (the failed
+                                  * index after a failure) */
   int forward_after;             /* 1: mj_forward at the final state after a good run (dm_control's
                                   * legacy_step: every derived quantity belongs to the new state) */
-  double* eta_nu_out;            /* 12 or NULL: the final [eta, nu] (as the Measurement forms them) */
 } UrvmLoop;
 
 int urvm_loop_abi(void) { return LOOP_ABI; }
@@ -203,7 +203,7 @@ int urvm_loop_run(UrvmLoop* L, long long k_end, int wrench_offset) {
     double t = d->time;
     pilot(L, t, k, tau);
     int why = voltages(L, t, tau, in, sensed);
-    if (why) { L->why = why; return why; }
+    if (why) { L->why = why; break; }
     if (L->volt_kind == VOLT_KEEPER && L->tv) {      /* StationKeeper.last["wrench_cmd"] of this step */
       const double* w = urvm_ctl_diag(L->ctl) + wrench_offset;
       if (L->has_last_wrench)
@@ -212,7 +212,8 @@ int urvm_loop_run(UrvmLoop* L, long long k_end, int wrench_offset) {
       L->has_last_wrench = 1;
     }
     for (int j = 0; j < h; j++)
-      if (!(fabs(L->volts[j]) <= LOOP_STATE_BOUND)) { L->why = WHY_VOLTAGE; L->code = j; return L->why; }
+      if (!(fabs(L->volts[j]) <= LOOP_STATE_BOUND)) { L->why = WHY_VOLTAGE; L->code = j; break; }
+    if (L->why) break;
     if (L->record_every > 0 && (k % L->record_every == 0 || k == L->n_total) && L->nrec < L->rec_cap) {
       double* r = L->rec_state + (size_t)L->nrec*(1 + nq + nv + na);
       r[0] = t;
@@ -229,13 +230,11 @@ int urvm_loop_run(UrvmLoop* L, long long k_end, int wrench_offset) {
     if (k >= L->n_total) continue;
     for (int j = 0; j < n; j++) d->qfrc_applied[L->v_adr[j]] = tau[j];
     for (int j = 0; j < h; j++) d->ctrl[L->thr_act[j]] = L->volts[j];
-    if (!urvm_step_guarded(m, d, inst, last, &why)) { L->why = why == 2 ? WHY_CURRENT : WHY_DIVERGED; return L->why; }
+    if (!urvm_step_guarded(m, d, inst, last, &why)) { L->why = why == 2 ? WHY_CURRENT : WHY_DIVERGED; break; }
   }
+  /* the pilot where the run stopped: after the last step, or at the failed index (its step undone) */
   if (L->tau_out) pilot(L, d->time, L->k, L->tau_out);
-  if (L->eta_nu_out) {
-    if (L->free_base) fossen(d->qpos, d->qvel, L->eta_nu_out, L->eta_nu_out + 6);
-    else for (int i = 0; i < 12; i++) L->eta_nu_out[i] = 0.0;
-  }
+  if (L->why) return L->why;
   if (L->forward_after) {
     int warned = d->warning[mjWARN_BADQACC].number;
     mj_forward(m, d);
