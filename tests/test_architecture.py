@@ -23,7 +23,7 @@ import pytest
 CHECKOUT = Path(__file__).resolve().parent.parent
 ROOTS = {"urvm_mj": CHECKOUT / "urvm_mj", "urvm_mj.viz": CHECKOUT / "viz"}   # viz/ is mapped in by the build
 
-FOUNDATION = {"state", "spatial3", "checks", "resources"}   # plain data, geometry, validation, shipped files
+FOUNDATION = {"state", "spatial3", "checks", "resources", "plotting"}   # data, geometry, checks, files, figures
 LAWS = FOUNDATION | {"hydro", "thrusters"}                   # the force laws (pure functions) and currents
 ANY = None
 DOORS = {   # node -> the nodes it may import
@@ -31,6 +31,7 @@ DOORS = {   # node -> the nodes it may import
     "spatial3": set(),
     "checks": set(),
     "resources": set(),
+    "plotting": set(),
     "data": LAWS,   # the shipped data and its conversion scripts (derive_mjcf.py fits thrusters)
     "hydro": FOUNDATION,
     "thrusters": FOUNDATION | {"hydro"},

@@ -3,6 +3,7 @@ and a Rerun recording (``recording.rrd``)."""
 import sys
 from pathlib import Path
 
+from ..plotting import pyplot as _pyplot
 from .output import ExperimentOutput
 from .registry import get
 
@@ -20,16 +21,6 @@ class RecordingFailed(RuntimeError):
 
     def __reduce__(self):   # picklable, so a process pool can hand it back (see D11)
         return (type(self), (self.folder, self.result, self.error))
-
-
-def _pyplot():
-    try:
-        import matplotlib
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-        return plt
-    except ImportError:
-        return None
 
 
 def run_experiment(name, out, *, overwrite=False, rerun="save", realtime=False, progress=True, **kwargs):

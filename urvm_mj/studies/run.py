@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..plotting import pyplot as _pyplot
 from .engines import Progress, run_local, run_ray
 from .results import Folder, read_table, summary, write_json
 from .spaces import index_of
@@ -41,16 +42,6 @@ def _with_duration(study, duration):
 
 class StudyInterrupted(KeyboardInterrupt):
     """Ctrl-C during a study: the finished parts are on disk; ``--resume`` completes the run."""
-
-
-def _pyplot():
-    try:
-        import matplotlib
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-        return plt
-    except ImportError:
-        return None
 
 
 def run_study(name, out, *, samples=None, seed=0, workers=None, ray=None, resume=False, overwrite=False,
