@@ -309,7 +309,19 @@ def propeller_loads(p, rho, omega, ua):
 
 
 # -- the keeper -----------------------------------------------------------------------------------
-class NativeKeeper:
+class OwnsHandle:
+    """A Python object owning one C block (``self.handle``, freed by ``self._free``): freed once, when
+    the object goes (arrays the block points into, e.g. a keeper's target, are the object's own and
+    outlive it)."""
+
+    def __del__(self):
+        h = getattr(self, "handle", None)
+        if h is not None and h.value:
+            self._free(h)
+            self.handle = None
+
+
+class NativeKeeper(OwnsHandle):
     """The compiled update of one StationKeeper, built from its Python parts (same parameters, same
     validation): ``native(keeper, m)`` does what ``keeper._python_call(m)`` does and fills
     ``keeper.last`` with the same diagnostics. The Python driver and predictor of the keeper keep
@@ -361,12 +373,6 @@ class NativeKeeper:
             raise ValueError("NativeKeeper: the pickled controller state does not fit this build")
         self.lib.urvm_ctl_set_state(self.handle, c_state.ctypes.data)
         self._held = None if st["held"] is None else np.array(st["held"])
-
-    def __del__(self):
-        h = getattr(self, "handle", None)
-        if h is not None and h.value:
-            self._free(h)       # the target array is ours: the C block goes first
-            self.handle = None
 
     def reset(self):
         self.lib.urvm_ctl_reset(self.handle)
@@ -494,7 +500,7 @@ class NativeKeeper:
         return ns
 
 
-class NativeDriver:
+class NativeDriver(OwnsHandle):
     """The compiled ThrusterDriver (allocation + model-based thruster control, eq 6.40-6.45) of a Python
     ``ThrusterDriver``, for loops that drive the thrusters from a wrench or thrust demand (the
     ``station_keeping_wrench`` task, the thruster-control experiment). The observer state lives in C."""
@@ -510,12 +516,6 @@ class NativeDriver:
         o = np.cumsum([0, 0, 0, 6, 6, 6, self.h, self.h, self.h, self.h])
         self.layout = {k: slice(o[i], o[i + 1]) for i, k in enumerate(
             ("s", "k", "f_hat", "error_body", "wrench_cmd", "thrust_cmd", "ua_est", "omega_d", "voltage"))}
-
-    def __del__(self):
-        h = getattr(self, "handle", None)
-        if h is not None and h.value:
-            self._free(h)
-            self.handle = None
 
     def reset(self):
         self.lib.urvm_ctl_reset(self.handle)

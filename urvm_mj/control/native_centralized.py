@@ -17,7 +17,7 @@ import ctypes
 
 import numpy as np
 
-from .native import NativeDriver, NativeRefused, _addr, pack_model
+from .native import NativeDriver, NativeRefused, OwnsHandle, _addr, pack_model
 from .native import library as _ctl_library
 
 ABI = 1
@@ -63,7 +63,7 @@ def pack_centralized(ctl):
     return buf
 
 
-class NativeCentralized:
+class NativeCentralized(OwnsHandle):
     """The compiled update of one CentralizedSMC, built from its Python parts (same parameters, same
     validation): ``native.update(ctl, m, ref)`` does what ``ctl._update`` does after the reference
     and fills ``ctl.last`` with the same diagnostics. The thruster observer state lives in C (the
@@ -112,12 +112,6 @@ class NativeCentralized:
             if ds.size != self.driver.state().size:
                 raise ValueError("NativeCentralized: the pickled driver state does not fit this build")
             self.driver.set_state(ds)
-
-    def __del__(self):
-        h = getattr(self, "handle", None)
-        if h is not None and h.value:
-            self._free(h)
-            self.handle = None
 
     def reset(self):
         if self.driver is not None:
