@@ -23,7 +23,7 @@ import pytest
 CHECKOUT = Path(__file__).resolve().parent.parent
 ROOTS = {"urvm_mj": CHECKOUT / "urvm_mj", "urvm_mj.viz": CHECKOUT / "viz"}   # viz/ is mapped in by the build
 
-FOUNDATION = {"state", "spatial3", "checks", "resources", "plotting"}   # data, geometry, checks, files, figures
+FOUNDATION = {"state", "spatial3", "checks", "resources", "plotting"}   # data, geometry, checks, files, plots
 LAWS = FOUNDATION | {"hydro", "thrusters"}                   # the force laws (pure functions) and currents
 ANY = None
 DOORS = {   # node -> the nodes it may import

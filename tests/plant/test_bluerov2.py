@@ -2,12 +2,12 @@
 its own: it parses, steps on both backends, carries the numbers its derivation gives, rests where the
 real vehicle rested, and passes the physics checks of the thesis vehicle (plant = controller model at
 random states, energy conservation without drag and gravity)."""
-import importlib.util
 from pathlib import Path
 
 import mujoco
 import numpy as np
 import pytest
+from file_modules import load
 
 import urvm_mj
 from urvm_mj.control.servo import JointServo
@@ -21,15 +21,8 @@ HERE = Path(__file__).resolve().parent
 DATA = Path(pr.__file__).resolve().parent.parent / "data" / "hinsdale-2023"
 
 
-def _module(path, name):
-    spec = importlib.util.spec_from_file_location(name, path)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
-
-derive = _module(DATA / "derive_mjcf.py", "derive_mjcf")
-helpers = _module(HERE.parent / "model" / "model_helpers.py", "model_helpers_bluerov2")
+derive = load(DATA / "derive_mjcf.py", "derive_mjcf")
+helpers = load(HERE.parent / "model" / "model_helpers.py", "model_helpers_bluerov2")
 
 
 @pytest.fixture(scope="module")

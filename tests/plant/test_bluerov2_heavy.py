@@ -4,11 +4,11 @@ validated thrusters-off file; the plant equals the controller's model; each T200
 bollard thrust and rise time when the plant integrates it; the sliding-mode station keeper holds the
 vehicle while the arm moves; one episode of each station-keeping dm_env task runs."""
 import importlib
-import importlib.util
 from pathlib import Path
 
 import numpy as np
 import pytest
+from file_modules import load
 
 import urvm_mj
 from urvm_mj import env
@@ -29,15 +29,8 @@ DATA = Path(urvm_mj.__file__).resolve().parent / "data" / "hinsdale-2023"
 KGF = 9.81
 
 
-def _module(path, name):
-    spec = importlib.util.spec_from_file_location(name, path)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
-
-derive = _module(DATA / "derive_mjcf.py", "derive_mjcf_heavy")
-helpers = _module(HERE.parent / "model" / "model_helpers.py", "model_helpers_bluerov2_heavy")
+derive = load(DATA / "derive_mjcf.py", "derive_mjcf_heavy")
+helpers = load(HERE.parent / "model" / "model_helpers.py", "model_helpers_bluerov2_heavy")
 
 # The pilot (docs/platform.md, "BlueROV2 Heavy"): small zero-mean torques for the Alpha 5's light
 # joints (link inertias 1e-4..5e-3 kg m^2); with gravity in the water the arm then swings over
