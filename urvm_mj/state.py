@@ -151,6 +151,19 @@ def free_joint_to_fossen(qpos, qvel):
     return eta, nu
 
 
+def components(x):
+    """The entries of ``x`` along its last axis: Python floats for one vector (IEEE arithmetic: the
+    bits of numpy's elementwise loops, several times faster than numpy scalars), columns for a batch.
+    With ``ufunc``, a formula written once gives one state and a batch of states the same bits."""
+    return x.tolist() if x.ndim == 1 else [x[..., i] for i in range(x.shape[-1])]
+
+
+def ufunc(f, x):
+    """numpy's transcendental ufunc ``f`` (the same bits for a scalar as for an array element; math's
+    are not), a float back for a float."""
+    return float(f(x)) if isinstance(x, float) else f(x)
+
+
 def quat_to_rotation(quat):
     """Rotation matrix of a MuJoCo [w x y z] quaternion (normalised here)."""
     w, x, y, z = np.asarray(quat, dtype=float) / np.linalg.norm(quat)

@@ -15,7 +15,7 @@ import numpy as np
 
 from ..checks import STATE_BOUND, scalar, vector
 from ..spatial3 import cross
-from ..state import euler_to_rotation
+from ..state import components, euler_to_rotation, ufunc
 from .allocation import allocator
 from .newton_euler import NewtonEulerPredictor
 from .smc import DOFS, MissingGains, SMCGains, dof_index, sliding_acceleration
@@ -32,17 +32,21 @@ def pose_error_body(eta, eta_d):
 
 
 def pose_errors_body(eta, eta_d):
-    """``pose_error_body`` of every row of ``eta`` (N x 6), vectorised (equal to the row-wise one to
-    rounding): for recorded series."""
-    eta = np.asarray(eta, dtype=float)
-    phi, theta, psi = eta[:, 3], eta[:, 4], eta[:, 5]
-    cf, sf, ct, st, cp, sp = np.cos(phi), np.sin(phi), np.cos(theta), np.sin(theta), np.cos(psi), np.sin(psi)
-    R = np.stack((np.stack((cp * ct, -sp * cf + cp * st * sf, sp * sf + cp * st * cf), -1),
-                  np.stack((sp * ct, cp * cf + sp * st * sf, -cp * sf + sp * st * cf), -1),
-                  np.stack((-st, ct * sf, ct * cf), -1)), -2)
-    dp = eta[:, :3] - np.asarray(eta_d, dtype=float)[:3]
-    ang = np.mod(eta[:, 3:] - np.asarray(eta_d, dtype=float)[3:] + np.pi, 2 * np.pi) - np.pi
-    return np.concatenate((np.einsum("nji,nj->ni", R, dp), ang), axis=1)
+    """``pose_error_body`` written elementwise over leading axes (``state.components``), so that one
+    state and a batch of them (recorded series, batched environments) give the same bits (a matrix
+    product would not); equal to ``pose_error_body`` to rounding."""
+    e, e0 = components(np.asarray(eta, dtype=float)), components(np.asarray(eta_d, dtype=float))
+    cf, sf = ufunc(np.cos, e[3]), ufunc(np.sin, e[3])
+    ct, st = ufunc(np.cos, e[4]), ufunc(np.sin, e[4])
+    cp, sp = ufunc(np.cos, e[5]), ufunc(np.sin, e[5])
+    dx, dy, dz = e[0] - e0[0], e[1] - e0[1], e[2] - e0[2]
+    ex = cp * ct * dx + sp * ct * dy - st * dz
+    ey = (cp * st * sf - sp * cf) * dx + (sp * st * sf + cp * cf) * dy + ct * sf * dz
+    ez = (cp * st * cf + sp * sf) * dx + (sp * st * cf - cp * sf) * dy + ct * cf * dz
+    ang = np.mod(np.asarray(eta)[..., 3:] - np.asarray(eta_d)[..., 3:] + np.pi, 2 * np.pi) - np.pi
+    if isinstance(ex, float):    # one state: one array from six floats
+        return np.array([ex, ey, ez, *ang.tolist()])
+    return np.concatenate((np.stack(np.broadcast_arrays(ex, ey, ez), axis=-1), ang), axis=-1)
 
 
 class ThrusterDriver:

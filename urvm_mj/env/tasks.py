@@ -27,10 +27,13 @@ from dm_env import specs
 
 from .. import scenarios
 from ..checks import count, scalar, vector
+from ..control import pose_errors_body as pose_error
 from ..hydro import Constant
 from ..model import URVM
 from ..plant import Plant
+from ..state import components as _parts
 from ..state import free_joint_to_fossen
+from ..state import ufunc as _ufunc
 from .limits import TORQUE_LIMIT, VOLTAGE_LIMIT, steady_thrust, wrench_bounds
 from .physics import EnvDrive, URVMPhysics, unit_quaternion
 
@@ -126,40 +129,6 @@ def measurements(physics):
     physics (copies of one plant) as (n, ...) arrays with the bits of each alone."""
     plant = physics.plant if isinstance(physics, URVMPhysics) else physics[0].plant
     return _measure(plant, *raw_state(physics))
-
-
-def _parts(x):
-    """The entries of ``x`` along its last axis: Python floats for one vector (IEEE arithmetic: the
-    bits of numpy's elementwise loops, several times faster than numpy scalars), columns for a batch."""
-    return x.tolist() if x.ndim == 1 else [x[..., i] for i in range(x.shape[-1])]
-
-
-def _ufunc(f, x):
-    """numpy's transcendental ufunc ``f`` (the same bits for a scalar as for an array element; math's
-    are not), a float back for a float."""
-    return float(f(x)) if isinstance(x, float) else f(x)
-
-
-def _vector(parts):
-    return np.array(parts) if isinstance(parts[0], float) else np.stack(parts, axis=-1)
-
-
-def pose_error(eta, eta0):
-    """``control.pose_error_body`` (eq 6.12: [R^T (p - p0), wrap(Theta - Theta0)], R =
-    Rz(psi) Ry(theta) Rx(phi)) written elementwise over leading axes, so one state and a batch give
-    the same bits (a matrix product would not)."""
-    e, e0 = _parts(eta), _parts(eta0)
-    cf, sf = _ufunc(np.cos, e[3]), _ufunc(np.sin, e[3])
-    ct, st = _ufunc(np.cos, e[4]), _ufunc(np.sin, e[4])
-    cp, sp = _ufunc(np.cos, e[5]), _ufunc(np.sin, e[5])
-    dx, dy, dz = e[0] - e0[0], e[1] - e0[1], e[2] - e0[2]
-    ex = cp * ct * dx + sp * ct * dy - st * dz
-    ey = (cp * st * sf - sp * cf) * dx + (sp * st * sf + cp * cf) * dy + ct * sf * dz
-    ez = (cp * st * cf + sp * sf) * dx + (sp * st * cf - cp * sf) * dy + ct * cf * dz
-    ang = np.mod(eta[..., 3:] - eta0[..., 3:] + np.pi, 2 * np.pi) - np.pi
-    if isinstance(ex, float):    # one state: one array from six floats
-        return np.array([ex, ey, ez, *ang.tolist()])
-    return np.concatenate((_vector([ex, ey, ez]), ang), axis=-1)
 
 
 def to_body(quat, v):
