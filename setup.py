@@ -29,9 +29,9 @@ class BuildPlugin(build_ext):
         if not libs:
             raise RuntimeError(f"no libmujoco shared library in the mujoco wheel at {mj}")
         ext.include_dirs = [os.path.join(mj, "include")]
-        ext.extra_compile_args = ["-std=c11", "-O3", "-fno-math-errno"]
+        ext.extra_compile_args = ["-std=c11", "-O3", "-fno-math-errno", "-pthread"]
         origin = "@loader_path" if libs[0].endswith(".dylib") else "$ORIGIN"
-        ext.extra_link_args = [libs[0], f"-Wl,-rpath,{origin}/../../mujoco", "-lm"]
+        ext.extra_link_args = [libs[0], f"-Wl,-rpath,{origin}/../../mujoco", "-lm", "-pthread"]
         super().build_extension(ext)
 
     def get_export_symbols(self, ext):
@@ -43,7 +43,9 @@ setup(
                                                                  "urvm_mj/native/src/urvm_control.c",
                                                                  "urvm_mj/native/src/urvm_loop.c",
                                                                  "urvm_mj/native/src/urvm_sensors.c",
-                                                                 "urvm_mj/native/src/urvm_centralized.c"],
+                                                                 "urvm_mj/native/src/urvm_centralized.c",
+                                                                 "urvm_mj/native/src/urvm_pool.c",
+                                                                 "urvm_mj/native/src/urvm_env.c"],
                            optional=True)],
     cmdclass={"build_ext": BuildPlugin},
 )

@@ -101,14 +101,20 @@ def _euler(R00, R01, R02, R10, R11, R12, R20):
     # numpy's transcendental ufuncs give the same bits for a scalar as for an array element (its
     # SIMD loops), math's do not: keep np.* here, whatever the arguments are
     c = np.hypot(R00, R10)
+    if np.ndim(c):     # a batch: into one (..., 3) array, few numpy calls
+        out = np.empty(c.shape + (3,))
+        np.arctan2(-R20, c, out=out[..., 1])
+        psi = out[..., 2]
+        np.arctan2(R10, R00, out=psi)
+        psi[c < GIMBAL_LOCK] = 0.0
+        sp, cp = np.sin(psi), np.cos(psi)
+        np.arctan2(sp * R02 - cp * R12, cp * R11 - sp * R01, out=out[..., 0])
+        return out
     theta = np.arctan2(-R20, c)
-    if np.ndim(c):
-        psi = np.where(c < GIMBAL_LOCK, 0.0, np.arctan2(R10, R00))
-    else:
-        psi = 0.0 if c < GIMBAL_LOCK else np.arctan2(R10, R00)
+    psi = 0.0 if c < GIMBAL_LOCK else np.arctan2(R10, R00)
     sp, cp = np.sin(psi), np.cos(psi)
     phi = np.arctan2(sp * R02 - cp * R12, cp * R11 - sp * R01)
-    return np.stack((phi, theta, psi), axis=-1) if np.ndim(c) else np.array([phi, theta, psi])
+    return np.array([phi, theta, psi])
 
 
 def rotation_to_euler(R):
@@ -124,16 +130,14 @@ def free_joint_to_fossen(qpos, qvel):
     (``Plant.state``) and a batch of trajectories (``run_batch``), so the two agree bit for bit:
     R from the normalised quaternion, eta = [p; euler(R)], nu = [R^T v; w]. A single state runs
     the arithmetic on Python floats (IEEE, the same bits as numpy's elementwise loops, ~5x faster
-    than numpy on 0-d arrays: Plant.state is on the step's hot path)."""
+    than numpy on 0-d arrays: Plant.state is on the step's hot path); a batch runs the same
+    operations on stacked columns (``_fossen_batch``: few numpy calls for a batched env's step)."""
     qpos = np.asarray(qpos, dtype=float)
     qvel = np.asarray(qvel, dtype=float)
-    if qpos.ndim == 1:
-        (w, x, y, z), (v0, v1, v2) = qpos[3:7].tolist(), qvel[:3].tolist()
-    else:
-        w, x, y, z = qpos[..., 3], qpos[..., 4], qpos[..., 5], qpos[..., 6]
-        v0, v1, v2 = qvel[..., 0], qvel[..., 1], qvel[..., 2]
-    n = np.sqrt(w * w + x * x + y * y + z * z)
-    n = n if np.ndim(n) else float(n)
+    if qpos.ndim != 1:
+        return _fossen_batch(qpos, qvel)
+    (w, x, y, z), (v0, v1, v2) = qpos[3:7].tolist(), qvel[:3].tolist()
+    n = float(np.sqrt(w * w + x * x + y * y + z * z))
     w, x, y, z = w / n, x / n, y / n, z / n
     R00, R01, R02 = 1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)
     R10, R11, R12 = 2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)
@@ -141,13 +145,42 @@ def free_joint_to_fossen(qpos, qvel):
     l0 = R00 * v0 + R10 * v1 + R20 * v2
     l1 = R01 * v0 + R11 * v1 + R21 * v2
     l2 = R02 * v0 + R12 * v1 + R22 * v2
-    if qpos.ndim == 1:      # one state: the same numbers, assembled without stack/concatenate (~3 us)
-        e = _euler(R00, R01, R02, R10, R11, R12, R20)
-        p, w3 = qpos[:3].tolist(), qvel[3:6].tolist()
-        return (np.array((p[0], p[1], p[2], e[0], e[1], e[2])),
-                np.array((l0, l1, l2, w3[0], w3[1], w3[2])))
-    eta = np.concatenate((qpos[..., :3], _euler(R00, R01, R02, R10, R11, R12, R20)), axis=-1)
-    nu = np.concatenate((np.stack((l0, l1, l2), axis=-1), qvel[..., 3:6]), axis=-1)
+    e = _euler(R00, R01, R02, R10, R11, R12, R20)
+    p, w3 = qpos[:3].tolist(), qvel[3:6].tolist()
+    return (np.array((p[0], p[1], p[2], e[0], e[1], e[2])),
+            np.array((l0, l1, l2, w3[0], w3[1], w3[2])))
+
+
+# R's entries (row major) as 1 - 2 (a b + c d) on the diagonal and 2 (a b +- c d) off it: the flat
+# indices of a b and c d in the (4 x 4) products of [w x y z], and the sign; the float path's
+# expressions, entry for entry (a - b is a + (-b) in IEEE arithmetic, signed zeros included)
+_R_PRODUCTS = np.array([[10, 6, 7, 6, 5, 11, 7, 11, 5],
+                        [15, 12, 8, 12, 15, 4, 8, 4, 10]])
+_R_SIGN = np.array([1.0, -1.0, 1.0, 1.0, 1.0, -1.0, -1.0, 1.0, 1.0])
+
+
+def unit_quaternions(q):
+    """q / |q| over the last axis of a batch (n, 4), |q| summed as w^2 + x^2 + y^2 + z^2 in that order
+    (the bits of the one-state formulas)."""
+    qq = q * q
+    return q / np.sqrt(qq[..., 0] + qq[..., 1] + qq[..., 2] + qq[..., 3])[..., None]
+
+
+def _fossen_batch(qpos, qvel):
+    """``free_joint_to_fossen``'s operations on a batch, entry for entry those of one state."""
+    u = unit_quaternions(qpos[..., 3:7])
+    lead = u.shape[:-1]
+    uu = np.take((u[..., :, None] * u[..., None, :]).reshape(lead + (16,)), _R_PRODUCTS, axis=-1)
+    t = 2 * (uu[..., 0, :] + uu[..., 1, :] * _R_SIGN)
+    t[..., ::4] = 1 - t[..., ::4]
+    R = t.reshape(lead + (3, 3))
+    rv = R * qvel[..., :3, None]                     # R_ij v_i: l_j = R_0j v0 + R_1j v1 + R_2j v2
+    eta, nu = np.empty(qpos.shape[:-1] + (6,)), np.empty(qpos.shape[:-1] + (6,))
+    np.add(rv[..., 0, :], rv[..., 1, :], out=nu[..., :3])
+    nu[..., :3] += rv[..., 2, :]
+    nu[..., 3:] = qvel[..., 3:6]
+    eta[..., :3] = qpos[..., :3]
+    eta[..., 3:] = _euler(t[..., 0], t[..., 1], t[..., 2], t[..., 3], t[..., 4], t[..., 5], t[..., 6])
     return eta, nu
 
 

@@ -137,3 +137,144 @@ def test_a_given_plant_is_copied_per_copy():
     b = BatchEnv("reach", 2, seeds=0, task_kwargs={"plant": urvm_mj.Plant(integrator="euler")})
     assert b.physics[0].plant is not b.physics[1].plant
     assert b.physics[0].plant.integrator == "euler"
+
+
+def _run(b, actions):
+    return [b.reset()] + [b.step(a) for a in actions]
+
+
+def _same(xs, ys):
+    for x, y in zip(xs[1:], ys[1:]):
+        assert np.array_equal(x.step_type, y.step_type) and x.reward.tobytes() == y.reward.tobytes()
+        assert all(x.observation[k].tobytes() == y.observation[k].tobytes() for k in x.observation)
+    assert all(xs[0][k].tobytes() == ys[0][k].tobytes() for k in xs[0])
+
+
+@pytest.mark.parametrize("task", ["station_keeping", "station_keeping_wrench"])
+def test_compiled_batch_is_bit_identical_for_any_thread_count(task):
+    """5 copies on 1, 2, 3 and 5 threads of the C pool (uneven chunks included), through an episode
+    end and its auto-reset."""
+    require_native()
+    kw, ek = {"pilot": "random", "random_current": 0.4}, {"time_limit": 0.3}
+    rng = np.random.RandomState(4)
+    runs = {}
+    for th in (1, 2, 3, 5):
+        b = BatchEnv(task, 5, seeds=30, task_kwargs=kw, environment_kwargs=ek, threads=th)
+        spec = b.action_spec()
+        if not runs:
+            actions = rng.uniform(spec.minimum, spec.maximum, size=(40, 5) + spec.shape)
+        runs[th] = _run(b, actions)
+        assert b._compiled is not None          # the steps ran in the compiled batch
+        b.close()
+    for th in (2, 3, 5):
+        _same(runs[1], runs[th])
+    assert {int(s) for r in runs[1][1:] for s in r.step_type} == {FIRST, MID, LAST}
+
+
+def test_copies_are_up_to_date_when_looked_at_and_step_on_alone():
+    """After compiled steps each copy is what its own env would be: step count, held inputs, the
+    pilot's torque; a copy then stepped alone continues exactly as a single env."""
+    require_native()
+    kw = {"pilot": "random", "random_current": 0.3}
+    b = BatchEnv("station_keeping", 2, seeds=(3, 4), task_kwargs=kw, threads=2)
+    single = env.load("station_keeping", task_kwargs={**kw, "random": 3})
+    b.reset()
+    single.reset()
+    rng = np.random.RandomState(5)
+    for _ in range(7):
+        a = rng.uniform(-20, 20, size=(2, 4))
+        last = b.step(a)
+        single.step(a[0])
+    e = b.envs[0]
+    assert e._step_count == single._step_count == 7
+    assert np.array_equal(e.physics.plant.inputs[1], a[0])
+    assert np.array_equal(e.physics.plant.inputs[1], single.physics.plant.inputs[1])
+    assert np.array_equal(e.physics.plant.inputs[0], single.physics.plant.inputs[0])
+    assert np.array_equal(e.physics.pilot_torque(), last.observation["pilot_torque"][0])
+    for _ in range(5):
+        a0 = rng.uniform(-20, 20, size=4)
+        x, y = e.step(a0), single.step(a0)
+        assert x.reward == y.reward and all(np.array_equal(x.observation[k], y.observation[k])
+                                            for k in y.observation)
+    assert np.array_equal(e.physics.plant.data.qpos, single.physics.plant.data.qpos)
+
+
+class _Counting(env.tasks.StationKeeping):
+    """A subclass that acts after each step and observes more: the batch steps it compiled and then
+    observes each copy itself."""
+    calls = 0
+
+    def after_step(self, physics):
+        type(self).calls += 1
+
+    def get_observation(self, physics):
+        obs = super().get_observation(physics)
+        obs["depth"] = physics.plant.data.qpos[2:3].copy()
+        return obs
+
+
+def test_a_subclass_acting_after_the_step_or_observing_more_is_observed_per_copy(monkeypatch):
+    require_native()
+    from urvm_mj.env import tasks as T
+
+    def factory(random=None, environment_kwargs=None, **kw):
+        return T._environment("station_keeping", _Counting(random=random), None, None, environment_kwargs)
+    monkeypatch.setitem(env._FACTORIES, "counting", factory)
+    ek = {"time_limit": 0.2}
+    b = BatchEnv("counting", 3, seeds=SEEDS, environment_kwargs=ek, threads=2)
+    singles = [factory(random=s, environment_kwargs=ek) for s in SEEDS]
+    assert _compare(b, singles, 25, np.random.RandomState(6)) == {FIRST, MID, LAST}
+    assert b._compiled is not None and b._compiled[3] is None      # stepped compiled, observed per copy
+    _Counting.calls = 0
+    r = b.step(np.zeros((3, 4)))
+    assert list(r.step_type) == [MID] * 3 and _Counting.calls == 3 and r.observation["depth"].shape == (3, 1)
+
+
+def test_two_threads_stepping_two_batches_at_once_and_a_forked_child():
+    """The C pool takes one dispatcher at a time (another runs its chunks itself: the same bits) and
+    starts again with no workers in a fork()ed child."""
+    require_native()
+    import os
+    import threading
+    rng = np.random.RandomState(7)
+    actions = rng.uniform(-20, 20, size=(30, 4, 4))
+    ref = _run(BatchEnv("station_keeping", 4, seeds=50, threads=2), actions)
+    out = {}
+
+    def work(k):
+        out[k] = _run(BatchEnv("station_keeping", 4, seeds=50, threads=2), actions)
+    ts = [threading.Thread(target=work, args=(k,)) for k in range(2)]
+    for t in ts:
+        t.start()
+    for t in ts:
+        t.join()
+    _same(ref, out[0])
+    _same(ref, out[1])
+    pid = os.fork()
+    if pid == 0:      # the child: a batch on two threads, then exit with whether it matched
+        try:
+            got = _run(BatchEnv("station_keeping", 4, seeds=50, threads=2), actions)
+            _same(ref, got)
+            os._exit(0)
+        except BaseException:
+            os._exit(1)
+    _, status = os.waitpid(pid, 0)
+    assert os.WIFEXITED(status) and os.WEXITSTATUS(status) == 0
+
+
+def test_the_batch_buffers_are_checked():
+    require_native()
+    from urvm_mj.loop import native as cl
+    b = BatchEnv("station_keeping", 2, seeds=0)
+    b.reset()
+    b.step(np.zeros((2, 4)))
+    batch, out, refs, _ = b._compiled
+    with pytest.raises(ValueError, match="does not fit"):
+        batch.run(1, 1, np.zeros((2, 5)))
+    with pytest.raises(ValueError, match="does not fit"):
+        batch.run(1, 0)
+    with pytest.raises(ValueError, match="C-contiguous float64"):
+        batch.run(1, 1, np.zeros((2, 4), dtype=np.float32))
+    with pytest.raises(ValueError, match="does not fit"):
+        batch.run(1, 1, None, out, None, None)
+    assert cl.WHY_OK == 0

@@ -57,7 +57,9 @@ def test_station_keeping_episode_equals_plant_stepped_directly(backend):
         ref.append(_plant_vector(p))
         s = p.state
         o = obs[len(ref) - 1]
-        assert np.array_equal(o["position"], s.eta[:3]) and np.array_equal(o["euler"], s.eta[3:])
+        assert np.array_equal(o["position"], s.eta[:3])
+        # the env observes through urvm_env.c (libm's atan2), Plant.state through numpy: a few ulps
+        np.testing.assert_allclose(o["euler"], s.eta[3:], rtol=0, atol=4 * np.finfo(float).eps)
         assert np.array_equal(o["body_velocity"], s.nu) and np.array_equal(o["propeller_rates"], s.omega)
         assert np.array_equal(o["joint_positions"], s.q) and np.array_equal(o["joint_velocities"], s.qd)
     for k, (a, b) in enumerate(zip(env_states, ref)):

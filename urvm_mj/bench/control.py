@@ -10,8 +10,8 @@ and Newton-Euler: the plant alone (``Plant.step(n=...)``: its C step loop, const
 compiled closed loop (``urvm_mj.loop.closed_loop``, nothing recorded: plant + Measurement + compiled
 keeper at 1 kHz, no Python per step) and, for reference, a Python loop (``Measurement.from_plant`` +
 native keeper + ``Plant.step`` per step).
-Batch (wall clock, best of repeats): ``loop.run_many`` of K station-keeping scenarios (different
-currents) on 1 and 2 threads, building included.
+Batch (wall clock, best of at least 7 repeats alternating 1 and 2 threads): ``loop.run_many`` of K
+station-keeping scenarios (different currents) on 1 and 2 threads, building included.
 """
 import time
 
@@ -105,8 +105,8 @@ def _batch(args):
            for i in range(args.batch)]
     run_many(scs[:1], threads=1)      # compile the template plant outside the timing
     best = {}
-    for _ in range(args.repeats):
-        for th in (1, 2):
+    for r in range(max(7, args.repeats)):          # alternating order: a noisy spell hits both rows
+        for th in ((1, 2) if r % 2 == 0 else (2, 1)):
             t0 = time.perf_counter()
             outs = run_many(scs, threads=th)
             best[th] = min(best.get(th, np.inf), time.perf_counter() - t0)

@@ -5,7 +5,8 @@ one call: its C step loop, per 10 substeps), and the batched env (``urvm_mj.env.
 station_keeping x 8) on 1 and 2 threads.
 
 Single env rows: process CPU time, best of interleaved repeats (the machine may be shared: the
-ratio to the plant alone is the comparable number). Batch rows: wall clock, best of repeats.
+ratio to the plant alone is the comparable number). Batch rows: wall clock, best of many short
+blocks alternating 1 and 2 threads (a noisy neighbour slows a block, not the best one).
 """
 import time
 
@@ -54,8 +55,9 @@ def _batch(task, steps, repeats):
             b.reset()
             b.step(a)
         best = {1: np.inf, 2: np.inf}
-        for _ in range(repeats):
-            for th, b in envs.items():
+        for r in range(max(10, 4 * repeats)):
+            for th in ((1, 2) if r % 2 == 0 else (2, 1)):
+                b = envs[th]
                 t0 = time.perf_counter()
                 for _ in range(steps):
                     b.step(a)

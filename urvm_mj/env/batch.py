@@ -6,11 +6,18 @@
     step = b.step(np.zeros((8, 4)))                  # BatchStep(step_type, reward, discount, observation)
 
 Each copy is a ``urvm_mj.env.load`` environment of its own (its Plant, task and seeded ``random``);
-``step`` checks every copy's action, then steps the copies' physics across ``threads`` (the
-compiled loop releases the GIL: ``URVMPhysics.set_compiled_inputs``) and assembles the
-observations and rewards vectorised over the copies (``batch_observation`` / ``batch_reward`` of
-the task, elementwise formulas: every row is bit for bit what the copy alone returns, whatever the
-thread count).
+``step`` checks every copy's action, then steps the copies' physics across ``threads`` and
+assembles the observations and rewards vectorised over the copies (elementwise formulas: every row
+is bit for bit what the copy alone returns, whatever the thread count).
+
+The compiled batch (every copy on the compiled loop, ``URVMPhysics.set_compiled_inputs``, and a
+task whose ``batch_rows`` gives the loops' input rows: station_keeping, station_keeping_wrench):
+one foreign call per step writes the actions into the copies' loops, steps them on the C thread
+pool of ``urvm_mj/native/src/urvm_pool.c`` (no GIL, no Python thread handoffs) and writes their raw
+states into one array, from which the task computes every observation and reward at once. The
+copies' own bookkeeping (their physics' held inputs, their env's step count) is brought up to date
+when it is looked at: ``envs``, ``tasks`` and ``physics`` do that before they return. Other tasks
+(reach, ee_tracking, user pilots) step copy by copy, on Python threads when there are several.
 
 Auto-reset (dm_env's convention, Gymnasium's "next step"): a copy whose step was LAST is reset by
 the *following* ``step``, which ignores that copy's action and returns its first observation with
@@ -24,10 +31,15 @@ from concurrent.futures import ThreadPoolExecutor
 import dm_env
 import numpy as np
 from dm_control.rl import control
+from dm_control.suite import base
 
 from ..checks import count
 from ..loop import native as cl
 from ..plant import Plant
+from . import observe
+from .tasks import OBSERVE_PARAMS, URVMTask
+
+_NO_TERMINATION, _NO_AFTER_STEP = base.Task.get_termination, base.Task.after_step
 
 BatchStep = collections.namedtuple("BatchStep", "step_type reward discount observation")
 FIRST, MID, LAST = (int(s) for s in (dm_env.StepType.FIRST, dm_env.StepType.MID, dm_env.StepType.LAST))
@@ -65,42 +77,85 @@ class BatchEnv:
         if plant is not None and not isinstance(plant, Plant):
             raise TypeError(f"BatchEnv: task_kwargs['plant'] must be a urvm_mj.Plant, got "
                             f"{type(plant).__name__}")
-        self.envs = []
+        envs = []
         for s in _seeds(seeds, self.n, "seeds"):
             extra = {} if plant is None else {"plant": copy.deepcopy(plant)}
-            self.envs.append(load(task_name, task_kwargs={**kw, **extra, "random": s},
-                                  environment_kwargs=environment_kwargs))
+            envs.append(load(task_name, task_kwargs={**kw, **extra, "random": s},
+                             environment_kwargs=environment_kwargs))
         self.task_name = task_name
-        self.tasks = [e.task for e in self.envs]
-        self.physics = [e.physics for e in self.envs]
-        self._cls = type(self.tasks[0])
-        self._flat = self.envs[0]._flat_observation
+        self._envs = envs
+        self._tasks = [e.task for e in envs]
+        self._physics = [e.physics for e in envs]
+        self._cls = type(self._tasks[0])
+        self._flat = envs[0]._flat_observation
+        self._n_sub = envs[0]._n_sub_steps
         self.threads = min(self.n, os.cpu_count() or 1) if threads is None else \
             count(threads, "BatchEnv: threads", minimum=1)
         self._pool = ThreadPoolExecutor(self.threads - 1) if self.threads > 1 else None
         self._chunks = [c for c in np.array_split(np.arange(self.n), self.threads) if c.size]
+        # the episodes' bookkeeping, for every copy (written into its env by _sync)
+        self._count = np.array([e._step_count for e in envs])
+        self._limit = np.array([e._step_limit for e in envs], dtype=float)
+        self._last = np.array([e._reset_next_step for e in envs])
+        self._compiled = None      # the compiled batch: (Batch, observation rows, references, keys), or None
+        self._stale = True         # the copies' loops may have changed (a reset, a look inside)
+        self._rows = None          # the last compiled step's input rows, not yet held by the copies
+
+    # -- the copies (brought up to date first) -------------------------------------------------
+    @property
+    def envs(self):
+        """The copies' environments (their bookkeeping up to date)."""
+        self._sync()
+        self._stale = True         # the caller may change a copy: look again before the next step
+        return self._envs
+
+    @property
+    def tasks(self):
+        return [e.task for e in self.envs]
+
+    @property
+    def physics(self):
+        return [e.physics for e in self.envs]
+
+    def _sync(self):
+        """Each copy's state as its own env would have it after the compiled steps: its task's held
+        action (``hold_row``), its physics' held inputs, its step count and reset flag."""
+        for i, e in enumerate(self._envs):
+            if self._rows is not None:
+                self._tasks[i].hold_row(self._physics[i], self._rows[i])
+                ph = self._physics[i]
+                ph.compiled_done(ph.compiled_loop(), cl.WHY_OK)
+            e._step_count = int(self._count[i])
+            e._reset_next_step = bool(self._last[i])
+        self._rows = None
 
     # -- specs ------------------------------------------------------------------------------
     def action_spec(self):
         """One copy's action spec (``step`` takes (n,) + its shape)."""
-        return self.envs[0].action_spec()
+        return self._envs[0].action_spec()
 
     def observation_spec(self):
         """One copy's observation spec (observations are (n,) + each shape)."""
-        return self.envs[0].observation_spec()
+        return self._envs[0].observation_spec()
 
     def control_timestep(self):
-        return self.envs[0].control_timestep()
+        return self._envs[0].control_timestep()
 
     # -- episodes ---------------------------------------------------------------------------
     def reset(self, seeds=None):
         """Reset every copy (reseeding their tasks' ``random`` when ``seeds`` is given, as in
         ``__init__``); returns the observations, dict of (n, ...) arrays."""
-        for e, s in zip(self.envs, _seeds(seeds, self.n, "reset seeds")):
+        self._sync()
+        for i, (e, s) in enumerate(zip(self._envs, _seeds(seeds, self.n, "reset seeds"))):
             if s is not None:
                 e.task._random = np.random.RandomState(s)
-            e.reset()
+            self._reset_copy(i)
         return self._observe()
+
+    def _reset_copy(self, i):
+        self._envs[i].reset()
+        self._count[i], self._last[i] = 0, False
+        self._stale = True
 
     def step(self, actions):
         """One control step of every copy: ``actions`` (n,) + the action shape. Returns a
@@ -114,44 +169,124 @@ class BatchEnv:
         if a.shape != shape:
             raise ValueError(f"BatchEnv.step: actions must have shape {shape} (copies x action), "
                              f"got {a.shape}")
-        resetting = [i for i, e in enumerate(self.envs) if e._reset_next_step]
-        stepping = [i for i, e in enumerate(self.envs) if not e._reset_next_step]
+        if not self._last.any() and self._ready():
+            fast = self._step_compiled(a)
+            if fast is not None:
+                return fast
+        return self._step_copies(a)
+
+    # -- the compiled batch -----------------------------------------------------------------
+    def _ready(self):
+        """Whether every copy steps in the compiled batch (checked again after resets and looks
+        inside); builds its Batch, output array and the copies' references."""
+        if not self._stale:
+            return self._compiled is not None
+        self._sync()
+        self._stale, self._compiled = False, None
+        if getattr(self._cls.batch_rows, "__func__", None) is URVMTask.batch_rows.__func__:
+            return False
+        loops = []
+        for t, ph in zip(self._tasks, self._physics):
+            lp = ph.compiled_loop() if getattr(t, "_compiled", False) else None
+            if lp is None:
+                return False
+            loops.append(lp)
+        plant = self._physics[0].plant
+        keys, width = observe.layout(plant.n_joints, plant.n_thrusters)
+        if not self._cls.observes_compiled() or self._cls.after_step is not _NO_AFTER_STEP:
+            keys = None       # a subclass observes otherwise or acts after the step: per copy, after it
+        self._compiled = (cl.Batch(loops), np.zeros((self.n, width)), self._cls.batch_references(self._tasks),
+                          keys)
+        return True
+
+    def _step_compiled(self, a):
+        """The step in the compiled batch; None (nothing done) when the task cannot take it."""
+        rows = self._cls.batch_rows(self._tasks, self._physics, a)     # checks every action first
+        if rows is None:
+            return None
+        batch, out, refs, keys = self._compiled
+        rows = np.ascontiguousarray(rows, dtype=float)
+        if keys is None:
+            whys = batch.run(self._n_sub, self.threads, rows)
+        else:
+            whys = batch.run(self._n_sub, self.threads, rows, out, refs, OBSERVE_PARAMS)
+        self._rows = rows
+        if whys.any():
+            self._fail(whys)
+        self._count += 1
+        if keys is None:      # per copy, up to date: after_step, then reward and observation
+            self._sync()
+            self._each(range(self.n), lambda e, k: None)
+        step_type, discount = self._ends()
+        if keys is None:
+            self._sync()
+            return BatchStep(step_type, self._cls.batch_reward(self._tasks, self._physics), discount,
+                             self._observe())
+        obs, reward = observe.split(out, keys)
+        return BatchStep(step_type, reward, discount, self._flatten(obs))
+
+    def _fail(self, whys):
+        """A copy failed in the compiled batch: every copy's bookkeeping brought up to date, the first
+        failed copy's error raised naming it (as ``compiled_done`` raises it: a PhysicsError for a
+        diverged copy)."""
+        self._sync()
+        bad = [i for i in range(self.n) if whys[i] != cl.WHY_OK]
+        i = bad[0]
+        ph = self._physics[i]
+        self._each([i], lambda e, k: ph.compiled_done(ph.compiled_loop(), int(whys[i])))
+        raise AssertionError(f"unreachable: copy {i} failed with {int(whys[i])} but raised nothing")
+
+    def _ends(self, stepped=slice(None)):
+        """(step_type, discount) of the ``stepped`` copies after their step counts moved: LAST at the
+        step limit or at the task's termination (asked per copy, when the task defines one)."""
+        idx = np.arange(self.n)[stepped]
+        ended = self._count[idx] >= self._limit[idx]
+        discount = np.ones(idx.size)
+        if self._cls.get_termination is not _NO_TERMINATION:
+            self._sync()
+            for k, i in enumerate(idx):
+                if not ended[k]:
+                    d = self._tasks[i].get_termination(self._physics[i])
+                    if d is not None:
+                        ended[k], discount[k] = True, d
+        self._last[idx] = ended
+        return np.where(ended, LAST, MID), discount
+
+    # -- copy by copy -----------------------------------------------------------------------
+    def _step_copies(self, a):
+        self._sync()
+        resetting = [i for i in range(self.n) if self._last[i]]
+        stepping = [i for i in range(self.n) if not self._last[i]]
         if stepping:
-            self._cls.batch_before_step([self.tasks[i] for i in stepping],
-                                        [self.physics[i] for i in stepping], a[stepping])
+            self._cls.batch_before_step([self._tasks[i] for i in stepping],
+                                        [self._physics[i] for i in stepping], a[stepping])
         self._run(stepping)
         step_type = np.full(self.n, MID)
         reward = np.zeros(self.n)
         discount = np.ones(self.n)
         if stepping:
-            reward[stepping] = self._cls.batch_reward([self.tasks[i] for i in stepping],
-                                                      [self.physics[i] for i in stepping])
-        for i in stepping:
-            e = self.envs[i]
-            e._step_count += 1
-            d = 1.0 if e._step_count >= e._step_limit else self.tasks[i].get_termination(self.physics[i])
-            if d is not None:
-                e._reset_next_step = True
-                step_type[i], discount[i] = LAST, d
+            reward[stepping] = self._cls.batch_reward([self._tasks[i] for i in stepping],
+                                                      [self._physics[i] for i in stepping])
+            self._count[stepping] += 1
+            step_type[stepping], discount[stepping] = self._ends(stepping)
         for i in resetting:
-            self.envs[i].reset()
+            self._reset_copy(i)
             step_type[i] = FIRST
+        self._sync()
         return BatchStep(step_type, reward, discount, self._observe())
 
     def _run(self, stepping):
         idx = set(stepping)
         chunks = [[i for i in c if i in idx] for c in self._chunks]
         chunks = [c for c in chunks if c]
-        if self._pool is not None and len(chunks) >= 2 and self._run_compiled(chunks):
-            return
         if self._pool is None or len(chunks) < 2:
             for c in chunks:
-                self._step_copies(c)
+                self._step_chunk(c)
             return
-        futures = [self._pool.submit(self._step_copies, c) for c in chunks[1:]]
+        futures = [self._pool.submit(self._step_chunk, c) for c in chunks[1:]]
         errors = []
         try:
-            self._step_copies(chunks[0])      # this thread steps one chunk itself
+            self._step_chunk(chunks[0])       # this thread steps one chunk itself
         except Exception as err:
             errors.append(err)
         for f in futures:                     # every thread done before anything is raised
@@ -162,28 +297,10 @@ class BatchEnv:
         if errors:
             raise errors[0]
 
-    def _run_compiled(self, chunks):
-        """The compiled path on threads: every copy's inputs written here, then each chunk's loops in
-        one foreign call per thread (the workers run no Python: no GIL handoffs while they step),
-        then every copy's bookkeeping here. False (nothing done) unless every copy is compiled."""
-        loops = [[self.envs[i].physics.compiled_loop() for i in c] for c in chunks]
-        if any(lp is None for c in loops for lp in c):
-            return False
-        n = self.envs[chunks[0][0]]._n_sub_steps
-        futures = [self._pool.submit(cl.run_batch, c, n) for c in loops[1:]]
-        whys = [cl.run_batch(loops[0], n)] + [f.result() for f in futures]
-        for c, lc, wc in zip(chunks, loops, whys):
-            self._finish(c, lc, wc)
-        return True
-
-    def _finish(self, copies, loops, whys):
-        """After the compiled loops ran: every copy's bookkeeping (``compiled_done``, ``after_step``)."""
-        self._each(copies, lambda e, k: e.physics.compiled_done(loops[k], whys[k]))
-
     def _each(self, copies, advance):
         """``advance(env, k)`` and ``after_step`` for the k-th of ``copies``; an error names the copy."""
         for k, i in enumerate(copies):
-            e = self.envs[i]
+            e = self._envs[i]
             try:
                 advance(e, k)
                 e.task.after_step(e.physics)
@@ -193,15 +310,19 @@ class BatchEnv:
                 err.add_note(f"BatchEnv: copy {i}")
                 raise
 
-    def _step_copies(self, copies):
-        loops = [self.envs[i].physics.compiled_loop() for i in copies]
-        if loops and all(lp is not None for lp in loops):     # the compiled path: one foreign call
-            self._finish(copies, loops, cl.run_batch(loops, self.envs[copies[0]]._n_sub_steps))
+    def _step_chunk(self, copies):
+        """A chunk's physics steps: one foreign call for compiled copies, else each copy's step."""
+        loops = [self._envs[i].physics.compiled_loop() for i in copies]
+        if loops and all(lp is not None for lp in loops):
+            whys = cl.run_batch(loops, self._n_sub)
+            self._each(copies, lambda e, k: e.physics.compiled_done(loops[k], whys[k]))
         else:
             self._each(copies, lambda e, k: e.physics.step(e._n_sub_steps))
 
     def _observe(self):
-        obs = self._cls.batch_observation(self.tasks, self.physics)
+        return self._flatten(self._cls.batch_observation(self._tasks, self._physics))
+
+    def _flatten(self, obs):
         if self._flat:
             flat = np.concatenate([np.asarray(v, dtype=float).reshape(self.n, -1) for v in obs.values()],
                                   axis=1)
@@ -209,6 +330,7 @@ class BatchEnv:
         return obs
 
     def close(self):
+        self._sync()
         if self._pool is not None:
             self._pool.shutdown()
             self._pool = None

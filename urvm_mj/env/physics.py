@@ -104,6 +104,7 @@ class URVMPhysics(dm_mujoco.Physics):
         self._plant_reason = None  # compiled_reason of the plant, once
         self._dof_adr = plant.dof_adr
         self._tau_time = None      # the plant time at which the loop's tau_out is the pilot's torque
+        self.derived = {}          # what tasks make once from this plant (urvm_mj.env.observe); not copied
         super().__init__(wrapper.MjData(plant.data))
 
     @classmethod

@@ -14,7 +14,9 @@ terms; see each task). All randomness comes from the task's seeded ``random`` (a
 
 Observations and rewards are computed from MuJoCo's raw state (qpos, qvel, act) by elementwise
 formulas that take one state or a batch of them (``batch_observation``, ``batch_reward``: the
-batched env, ``urvm_mj.env.batch``), so a batch gives the bits of each copy alone.
+batched env, ``urvm_mj.env.batch``), so a batch gives the bits of each copy alone. With the native
+library built, the station-keeping tasks observe and reward through the formulas' compiled twin
+(``urvm_mj.env.observe``) on every path, single env and batch alike.
 """
 import collections
 import numbers
@@ -34,6 +36,7 @@ from ..plant import Plant
 from ..state import components as _parts
 from ..state import free_joint_to_fossen
 from ..state import ufunc as _ufunc
+from . import observe
 from .limits import TORQUE_LIMIT, VOLTAGE_LIMIT, steady_thrust, wrench_bounds
 from .physics import EnvDrive, URVMPhysics, unit_quaternion
 
@@ -147,6 +150,9 @@ def _norm3(v):
 
 GAUSSIAN_SCALE = np.sqrt(-2 * np.log(0.1))   # dm_control's gaussian sigmoid, value 0.1 at the margin
 _GAUSSIAN_SCALE = float(GAUSSIAN_SCALE)
+# the station-keeping reward's numbers, for its compiled twin (urvm_mj.env.observe)
+OBSERVE_PARAMS = np.array([POSITION_TOLERANCE, POSITION_MARGIN, ATTITUDE_TOLERANCE, ATTITUDE_MARGIN,
+                           _GAUSSIAN_SCALE])
 
 
 def _tolerance(x, bounds, margin):
@@ -255,6 +261,14 @@ class URVMTask(base.Task):
         raise AssertionError("unreachable: a batch of actions failed the check but no copy's did")
 
     @classmethod
+    def batch_rows(cls, tasks, physics, actions):
+        """The compiled batch (``urvm_mj.env.batch``): the copies' checked ``actions`` as the rows
+        its loops take (their held voltages or their driver's demand, ``hold_row``), or None when
+        this class is not stepped that way (this generic form: never). A class that returns rows
+        also gives ``hold_row``, ``batch_references`` and ``observes_compiled`` (see StationKeeping)."""
+        return None
+
+    @classmethod
     def batch_observation(cls, tasks, physics):
         """The copies' observations as (n, ...) arrays, each row the bits of ``get_observation``
         (this generic form calls it per copy; tasks override it with a vectorised one)."""
@@ -288,6 +302,7 @@ class StationKeeping(URVMTask):
         self._compiled = False      # the episode's inputs go through the compiled loop
         self._eta0 = np.zeros(6)
         self._quat0 = np.array([1.0, 0.0, 0.0, 0.0])
+        self._ref = np.concatenate((self._eta0, self._quat0))
 
     def pilot_torque(self, physics):
         if self.pilot is None:   # before the first episode (observation_spec)
@@ -306,6 +321,7 @@ class StationKeeping(URVMTask):
         s = physics.plant.state
         self._eta0 = s.eta.copy()
         self._quat0 = physics.vehicle_quaternion().copy()
+        self._ref = np.concatenate((self._eta0, self._quat0))
         self._compiled = not physics.compiled_reason(self.pilot)
         self._set_inputs(physics, np.zeros(physics.plant.n_thrusters))
 
@@ -327,8 +343,12 @@ class StationKeeping(URVMTask):
                                                            np.full(h, VOLTAGE_LIMIT), name="voltage"))
 
     def before_step(self, action, physics):
-        v = _check_action(action, self.action_spec(physics), lambda: self.action_labels(physics))
-        self._set_inputs(physics, v)
+        self.hold_row(physics, _check_action(action, self.action_spec(physics),
+                                             lambda: self.action_labels(physics)))
+
+    def hold_row(self, physics, row):
+        """Hold a checked action's loop row (here the thruster voltages) for the next step."""
+        self._set_inputs(physics, row)
 
     # -- observation, reward ----------------------------------------------------------------
     def pose_error(self, physics):
@@ -342,7 +362,16 @@ class StationKeeping(URVMTask):
         obs["pilot_torque"] = tau
         return obs
 
+    def _compiled_row(self, physics):
+        """(the compiled observation row at the physics' state, its keys), or None without the
+        native library (``urvm_mj.env.observe``; these formulas are its reference)."""
+        ob = observe.observer(physics, OBSERVE_PARAMS)
+        return None if ob is None else (ob.row(self._ref, self.pilot_torque(physics)), ob.keys)
+
     def get_observation(self, physics):
+        seen = self._compiled_row(physics)
+        if seen is not None:
+            return observe.split(*seen)[0]
         return self._observe(physics.plant, raw_state(physics), self._eta0, self.pilot_torque(physics))
 
     @staticmethod
@@ -366,25 +395,49 @@ class StationKeeping(URVMTask):
                 * _tolerance(da, (0.0, ATTITUDE_TOLERANCE), ATTITUDE_MARGIN))
 
     def get_reward(self, physics):
+        seen = self._compiled_row(physics)
+        if seen is not None:
+            return float(seen[0][-1])
         return self._reward(physics.plant, physics.plant.data.qpos, self._eta0, self._quat0)
 
     @classmethod
-    def batch_before_step(cls, tasks, physics, actions):
+    def batch_rows(cls, tasks, physics, actions):
         if cls.before_step is not StationKeeping.before_step:
+            return None
+        return cls._batch_actions(tasks, physics, actions)
+
+    @classmethod
+    def batch_before_step(cls, tasks, physics, actions):
+        rows = cls.batch_rows(tasks, physics, actions)
+        if rows is None:
             return super().batch_before_step(tasks, physics, actions)
-        for t, ph, v in zip(tasks, physics, cls._batch_actions(tasks, physics, actions)):
-            t._set_inputs(ph, v)
+        for t, ph, r in zip(tasks, physics, rows):
+            t.hold_row(ph, r)
+
+    @classmethod
+    def batch_references(cls, tasks):
+        """The copies' episode references for the compiled observation: [eta0, quat0] rows (n, 10)."""
+        return np.array([t._ref for t in tasks])
+
+    @classmethod
+    def observes_compiled(cls):
+        """Whether the compiled batch may observe and reward the copies itself (not when a subclass
+        observes or rewards otherwise)."""
+        return (cls.get_observation is StationKeeping.get_observation
+                and cls.get_reward is StationKeeping.get_reward)
 
     @classmethod
     def batch_observation(cls, tasks, physics):
-        if cls.get_observation is not StationKeeping.get_observation:    # a subclass observes more
+        if cls.get_observation is not StationKeeping.get_observation or \
+                observe.observer(physics[0], OBSERVE_PARAMS) is not None:     # per copy (compiled)
             return super().batch_observation(tasks, physics)
         tau = np.array([t.pilot_torque(ph) for t, ph in zip(tasks, physics)])
         return cls._observe(physics[0].plant, raw_state(physics), np.array([t._eta0 for t in tasks]), tau)
 
     @classmethod
     def batch_reward(cls, tasks, physics):
-        if cls.get_reward is not StationKeeping.get_reward:
+        if cls.get_reward is not StationKeeping.get_reward or \
+                observe.observer(physics[0], OBSERVE_PARAMS) is not None:
             return super().batch_reward(tasks, physics)
         qpos = np.array([ph.plant.data.qpos for ph in physics])
         return cls._reward(physics[0].plant, qpos, np.array([t._eta0 for t in tasks]),
@@ -466,15 +519,21 @@ class StationKeepingWrench(StationKeeping):
     def _set_wrench(self, physics, a):
         w = np.zeros(6)
         w[list(self.AXES)] = a
-        self._wrench = w
+        self.hold_row(physics, w)
+
+    def hold_row(self, physics, row):
+        """Hold a checked action's loop row (the body wrench demand [X Y Z K M N]) for the next step."""
+        self._wrench = row
         self._set_inputs(physics)
 
     @classmethod
-    def batch_before_step(cls, tasks, physics, actions):
+    def batch_rows(cls, tasks, physics, actions):
         if cls.before_step is not StationKeepingWrench.before_step:
-            return _before_each(tasks, physics, actions)
-        for t, ph, a in zip(tasks, physics, cls._batch_actions(tasks, physics, actions)):
-            t._set_wrench(ph, a)
+            return None
+        a = cls._batch_actions(tasks, physics, actions)
+        w = np.zeros((len(a), 6))
+        w[:, list(cls.AXES)] = a
+        return w
 
 
 class Reach(URVMTask):

@@ -8,7 +8,7 @@ import numpy as np
 
 from ..scenarios import PiecewiseTorque, SinusoidTorque
 
-ABI = 1
+ABI = 2
 PILOT_ZERO, PILOT_TABLE, PILOT_PIECEWISE, PILOT_SINUSOID = range(4)
 VOLT_HELD, VOLT_KEEPER, VOLT_WRENCH, VOLT_THRUST = range(4)
 (WHY_OK, WHY_DIVERGED, WHY_CURRENT, WHY_CONTROLLER, WHY_VOLTAGE, WHY_MEMORY, WHY_SENSORS,
@@ -40,7 +40,8 @@ def library():
     expected = {"urvm_loop_abi": ABI, "urvm_loop_struct_size": ctypes.sizeof(UrvmLoop)}
     return bind("loop", "closed loop", expected,
                 {"run": (_I, (ctypes.POINTER(UrvmLoop), _LL, _I)),
-                 "run_batch": (_I, (ctypes.POINTER(ctypes.POINTER(UrvmLoop)), _I, _LL, _P))})
+                 "run_batch": (_I, (ctypes.POINTER(ctypes.POINTER(UrvmLoop)), _I, _LL, _P, _I, _P, _I, _P,
+                                    _I, _P, _P))})
 
 
 def _ints(x):
@@ -169,10 +170,45 @@ class NativeLoop:
         return self.lib.urvm_loop_run(self._ref, int(k_end), int(wrench_offset))
 
 
-def run_batch(loops, nstep):
-    """Step every loop of ``loops`` by ``nstep`` in one foreign call (GIL released): a list of WHY_*."""
-    lib = library()
-    arr = (ctypes.POINTER(UrvmLoop) * len(loops))(*[ctypes.pointer(lp.L) for lp in loops])
-    whys = np.zeros(len(loops), dtype=np.intc)
-    lib.urvm_loop_run_batch(arr, len(loops), int(nstep), whys.ctypes.data)
-    return whys.tolist()
+def run_batch(loops, nstep, threads=1):
+    """Step every loop of ``loops`` by ``nstep`` in one foreign call (GIL released), split over
+    ``threads`` threads of the C pool (urvm_pool.c): a list of WHY_*."""
+    return Batch(loops).run(nstep, threads).tolist()
+
+
+class Batch:
+    """A fixed list of loops stepped together (``urvm_loop_run_batch``): the pointer array and the
+    result buffer made once, for a batched env's every step. ``run(nstep, threads, inputs, obs, refs,
+    params)``: ``inputs`` (count x width) are written into each loop's held voltages (VOLT_HELD) or its
+    driver's demand before it steps; ``obs`` (count x ``urvm_mj.env.observe`` width) receives each
+    loop's station-keeping observation and reward after, from ``refs`` (count x 10: eta0, quat0) and
+    ``params``; all optional, C-contiguous float64."""
+
+    def __init__(self, loops):
+        self.loops = list(loops)
+        self.lib = library()
+        self._arr = (ctypes.POINTER(UrvmLoop) * len(self.loops))(*[ctypes.pointer(lp.L) for lp in self.loops])
+        self.whys = np.zeros(len(self.loops), dtype=np.intc)
+        self._whys_ptr = self.whys.ctypes.data
+
+    def _buffer(self, a, name, rows=True):
+        if a is None:
+            return None, 0
+        n = len(self.loops)
+        if a.dtype != np.float64 or not a.flags.c_contiguous or (rows and (a.ndim != 2 or a.shape[0] != n)):
+            raise ValueError(f"Batch.run: {name} must be a C-contiguous float64 array"
+                             f"{f' of {n} rows' if rows else ''}, got {a.dtype} {a.shape}")
+        return a.ctypes.data, (a.shape[1] if rows else a.size)
+
+    def run(self, nstep, threads=1, inputs=None, obs=None, refs=None, params=None):
+        """Returns the WHY_* array (owned by this Batch: read it before the next run)."""
+        (ip, iw), (op, ow) = self._buffer(inputs, "inputs"), self._buffer(obs, "obs")
+        rp, pp = self._buffer(refs, "refs")[0], self._buffer(params, "params", rows=False)[0]
+        rc = self.lib.urvm_loop_run_batch(self._arr, len(self.loops), int(nstep), self._whys_ptr,
+                                          int(threads), ip, iw, op, ow, rp, pp)
+        if rc < 0:
+            shape = {k: None if a is None else a.shape for k, a in (("inputs", inputs), ("obs", obs),
+                                                                    ("refs", refs), ("params", params))}
+            raise ValueError(f"Batch.run: a buffer does not fit the loops (threads={threads}, shapes "
+                             f"{shape}; obs needs refs and params)")
+        return self.whys

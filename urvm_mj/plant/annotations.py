@@ -91,13 +91,15 @@ def parse(m: mujoco.MjModel, source: str = "MJCF") -> HydroSpec:
     for t in desc.thrusters:
         a = acts[t.name]
         gear = m.actuator_gear[a, :3]
+        direction = gear / np.linalg.norm(gear)
+        direction.setflags(write=False)     # HydroSpec is shared by a Plant and its copies
         thrusters.append(
             ThrusterActuator(
                 name=t.name,
                 actuator_id=a,
                 site_id=int(m.actuator_trnid[a, 0]),
                 act_adr=int(m.actuator_actadr[a]),
-                direction=gear / np.linalg.norm(gear),
+                direction=direction,
                 params=t.params,
             )
         )

@@ -166,15 +166,16 @@ class Plant:
         self.set_current(current)
         self._forward()
 
-    def _build(self, m, source, options):
-        """The Plant around its compiled model ``m`` (which it owns from here on)."""
+    def _build(self, m, source, options, hydro=None):
+        """The Plant around its compiled model ``m`` (which it owns from here on); ``hydro``: its
+        parsed annotations when known (an exact copy of a model parses to the same frozen HydroSpec)."""
         self._options = options
         self.source = source
         self.fixed_base = options["fixed_base"]
         self.integrator = options["integrator"]
         self.backend = options["backend"]
         flags = {k: options[k] for k in ("added_mass", "drag", "buoyancy", "thrusters")}
-        self.hydro = parse(m, source)
+        self.hydro = parse(m, source) if hydro is None else hydro
         self.model = m
         self.data = mujoco.MjData(m)
         quiet_divergence_warnings(self.data)
@@ -209,7 +210,8 @@ class Plant:
         cur = self._current if memo is None else copy.deepcopy(self._current, memo)
         return {"model": model, "source": self.source, "options": dict(self._options), "full_state": full,
                 "current": cur, "wrench": np.array(self.layer.wrench, dtype=float),
-                "inputs": tuple(np.array(x) for x in self._inputs)}
+                "inputs": tuple(np.array(x) for x in self._inputs),
+                "hydro": None if portable else self.hydro}     # a pickle parses its model again
 
     def _restore_snapshot(self, snap):
         opts = snap["options"]
@@ -225,7 +227,7 @@ class Plant:
                 raise ValueError("cannot rebuild the Plant: its model's urvm.hydro plugin slot names "
                                  "another plugin in this process (plugin libraries loaded in another "
                                  "order)") from None
-        self._build(model, snap["source"], opts)
+        self._build(model, snap["source"], opts, snap.get("hydro"))
         full = snap["full_state"]
         self.set_current(snap["current"])
         self.layer.wrench = snap["wrench"]

@@ -18,7 +18,7 @@
 
 #include <mujoco/mujoco.h>
 
-#define LOOP_ABI 1
+#define LOOP_ABI 2
 #define LOOP_STATE_BOUND 1e10
 
 /* urvm_hydro.c */
@@ -77,8 +77,8 @@ typedef struct {
 int urvm_loop_abi(void) { return LOOP_ABI; }
 int urvm_loop_struct_size(void) { return (int)sizeof(UrvmLoop); }
 
-/* urvm_mj.state.free_joint_to_fossen for one state, operation for operation */
-static void fossen(const double* qpos, const double* qvel, double eta[6], double nu[6]) {
+/* urvm_mj.state.free_joint_to_fossen for one state, operation for operation (also urvm_env.c's) */
+void urvm_fossen(const double* qpos, const double* qvel, double eta[6], double nu[6]) {
   double w = qpos[3], x = qpos[4], y = qpos[5], z = qpos[6];
   double v0 = qvel[0], v1 = qvel[1], v2 = qvel[2];
   double nrm = sqrt(w*w + x*x + y*y + z*z);
@@ -130,7 +130,7 @@ static int measure(UrvmLoop* L, double t, const double* tau, double* in) {
   mjData* d = L->d;
   int n = L->n, h = L->h;
   in[0] = t;
-  if (L->free_base) fossen(d->qpos, d->qvel, in + 1, in + 7);
+  if (L->free_base) urvm_fossen(d->qpos, d->qvel, in + 1, in + 7);
   else for (int i = 1; i < 13; i++) in[i] = 0.0;
   double *q = in + 13, *qd = q + n, *tq = qd + n, *om = tq + n, *cur = om + h;
   for (int j = 0; j < n; j++) { q[j] = d->qpos[L->q_adr[j]]; qd[j] = d->qvel[L->v_adr[j]]; tq[j] = tau[j]; }
@@ -243,14 +243,76 @@ int urvm_loop_run(UrvmLoop* L, long long k_end, int wrench_offset) {
   return WHY_OK;
 }
 
-/* Several loops, one after the other, nstep steps each (a thread's share of a batched env: one
- * foreign call instead of one per copy). whys[i]: each loop's urvm_loop_run result. Returns how many
- * failed. */
-int urvm_loop_run_batch(UrvmLoop** loops, int count, long long nstep, int* whys) {
-  int bad = 0;
-  for (int i = 0; i < count; i++) {
-    whys[i] = urvm_loop_run(loops[i], loops[i]->k + nstep, 0);
-    if (whys[i]) bad++;
+/* urvm_env.c */
+int urvm_env_station_obs(const double* qpos, const double* qvel, const double* act, int free_base,
+                         const int* q_adr, const int* v_adr, const int* act_adr, int n, int h,
+                         const double* ref, const double* tau, const double* params, double* out);
+#define OBS_REF 10       /* eta0, quat0 */
+
+/* urvm_pool.c */
+typedef void (*urvm_pool_fn)(void* ctx, int chunk);
+void urvm_pool_run(int count, urvm_pool_fn fn, void* ctx);
+
+typedef struct {
+  UrvmLoop** loops;
+  int count, threads;
+  long long nstep;
+  int* whys;
+  const double* in;
+  int in_width;
+  double* obs;
+  int obs_width;
+  const double* refs;
+  const double* params;
+} Batch;
+
+static int station_obs_width(const UrvmLoop* L) { return 23 + 3*L->n + L->h; }
+
+/* Loop i of the batch: its input row (the held voltages, or the driver's demand) into its buffer, its
+ * nstep steps, then its station-keeping observation and reward (urvm_env.c) into its output row. */
+static void batch_one(const Batch* b, int i) {
+  UrvmLoop* L = b->loops[i];
+  if (b->in) {
+    double* dst = L->volt_kind == VOLT_HELD ? L->volts : (double*)L->cmd;
+    memcpy(dst, b->in + (size_t)i*b->in_width, (size_t)b->in_width*sizeof(double));
   }
+  b->whys[i] = urvm_loop_run(L, L->k + b->nstep, 0);
+  if (b->obs && !b->whys[i]) {
+    const mjData* d = L->d;
+    urvm_env_station_obs(d->qpos, d->qvel, d->act, L->free_base, L->q_adr, L->v_adr, L->thr_adr, L->n, L->h,
+                         b->refs + (size_t)i*OBS_REF, L->tau_out, b->params, b->obs + (size_t)i*b->obs_width);
+  }
+}
+
+/* Chunk c of `threads` contiguous chunks (numpy.array_split's: the first count % threads one longer). */
+static void batch_chunk(void* ctx, int c) {
+  const Batch* b = ctx;
+  int base = b->count / b->threads, extra = b->count % b->threads;
+  int start = c*base + (c < extra ? c : extra), len = base + (c < extra);
+  for (int i = start; i < start + len; i++) batch_one(b, i);
+}
+
+/* A batch of loops (the copies of a batched env), nstep steps each, split over `threads` threads
+ * (urvm_pool.c; chunk 0 on the calling thread). whys[i]: loop i's urvm_loop_run result. `in` (count x
+ * in_width, or NULL): row i is loop i's held voltages (h) or its driver's demand (6 or h), written before
+ * it steps; `obs` (count x obs_width, or NULL): row i receives loop i's station-keeping observation and
+ * reward after a good run, from refs row i (eta0, quat0) and params (urvm_env.c). Returns how many
+ * failed, or -1 (nothing run) for a width that does not fit a loop, missing refs or threads < 1. */
+int urvm_loop_run_batch(UrvmLoop** loops, int count, long long nstep, int* whys, int threads,
+                        const double* in, int in_width, double* obs, int obs_width, const double* refs,
+                        const double* params) {
+  if (threads < 1 || (obs && (!refs || !params))) return -1;
+  for (int i = 0; i < count; i++) {
+    const UrvmLoop* L = loops[i];
+    int want_in = L->volt_kind == VOLT_WRENCH ? 6 : L->h;
+    if (in && (in_width != want_in || L->volt_kind == VOLT_KEEPER || (L->volt_kind != VOLT_HELD && !L->cmd)))
+      return -1;
+    if (obs && (obs_width != station_obs_width(L) || !L->tau_out)) return -1;
+  }
+  Batch b = {loops, count, threads > count ? (count ? count : 1) : threads, nstep, whys, in, in_width, obs,
+             obs_width, refs, params};
+  urvm_pool_run(b.threads, batch_chunk, &b);
+  int bad = 0;
+  for (int i = 0; i < count; i++) bad += whys[i] != 0;
   return bad;
 }

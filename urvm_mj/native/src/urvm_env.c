@@ -1,0 +1,100 @@
+/* The station-keeping tasks' observation and reward (urvm_mj.env.tasks.StationKeeping) from a raw
+ * state, for the single envs and for every copy of a batched env inside its thread's share of the
+ * compiled batch (urvm_loop_run_batch), so that observing costs no Python per copy.
+ *
+ * The Python formulas of tasks.py are the reference (and the path without the native library); this
+ * is the same arithmetic in the same order (free_joint_to_fossen, pose_errors_body, _errors,
+ * _tolerance), with libm's atan2/hypot/sin/cos/acos/exp, which differ from numpy's SIMD loops in the
+ * last bit for some arguments: tests/env/test_observe.py bounds the difference. Every env path of a
+ * built install observes through here, so a batch, a single env and the Python loop agree bit for bit.
+ *
+ * Row layout (URVM_OBS_LAYOUT in urvm_mj/env/observe.py): position 3, orientation 4, euler 3,
+ * body_velocity 6, joint_positions n, joint_velocities n, propeller_rates h, pose_error 6,
+ * pilot_torque n, reward 1. */
+#include <math.h>
+
+/* urvm_loop.c */
+void urvm_fossen(const double* qpos, const double* qvel, double eta[6], double nu[6]);
+
+/* numpy.mod(a, b) for doubles (npy_divmod's remainder: the sign of b, +-0 as b's) */
+static double py_mod(double a, double b) {
+  double mod = fmod(a, b);
+  if (!b) return mod;
+  if (mod) {
+    if ((b < 0) != (mod < 0)) mod += b;
+  } else {
+    mod = copysign(0.0, b);
+  }
+  return mod;
+}
+
+/* dm_control's gaussian tolerance on (0, upper) as tasks._tolerance computes it for one float */
+static double tolerance(double x, double upper, double margin, double scale) {
+  if (0.0 <= x && x <= upper) return 1.0;
+  double d = ((x < 0.0) ? (0.0 - x) : (x - upper)) / margin * scale;
+  return exp(-0.5*(d*d));
+}
+
+int urvm_env_obs_abi(void) { return 1; }
+
+/* One plant's observation arguments (urvm_mj.env.observe.StationObserver mirrors it with ctypes): a
+ * single env observes with one pointer, not thirteen converted arguments. */
+typedef struct {
+  const double *qpos, *qvel, *act;
+  int free_base;
+  const int *q_adr, *v_adr, *act_adr;
+  int n, h;
+  const double *ref, *tau, *params;
+} StationObs;
+
+int urvm_env_station_obs(const double* qpos, const double* qvel, const double* act, int free_base,
+                         const int* q_adr, const int* v_adr, const int* act_adr, int n, int h,
+                         const double* ref, const double* tau, const double* params, double* out);
+
+int urvm_env_observe(const StationObs* a, double* out) {
+  return urvm_env_station_obs(a->qpos, a->qvel, a->act, a->free_base, a->q_adr, a->v_adr, a->act_adr, a->n,
+                              a->h, a->ref, a->tau, a->params, out);
+}
+
+int urvm_env_obs_struct_size(void) { return (int)sizeof(StationObs); }
+
+/* ref: eta0 (6) then quat0 (4) of the episode; params: position tolerance, position margin, attitude
+ * tolerance, attitude margin, the gaussian scale (tasks.py's constants). Returns the row's length. */
+int urvm_env_station_obs(const double* qpos, const double* qvel, const double* act, int free_base,
+                         const int* q_adr, const int* v_adr, const int* act_adr, int n, int h,
+                         const double* ref, const double* tau, const double* params, double* out) {
+  double eta[6] = {0}, nu[6] = {0}, quat[4] = {1.0, 0.0, 0.0, 0.0};
+  if (free_base) {
+    urvm_fossen(qpos, qvel, eta, nu);
+    double w = qpos[3], x = qpos[4], y = qpos[5], z = qpos[6];
+    double nrm = sqrt(w*w + x*x + y*y + z*z);
+    quat[0] = w/nrm; quat[1] = x/nrm; quat[2] = y/nrm; quat[3] = z/nrm;
+  }
+  double* o = out;
+  for (int i = 0; i < 3; i++) *o++ = eta[i];
+  for (int i = 0; i < 4; i++) *o++ = quat[i];
+  for (int i = 3; i < 6; i++) *o++ = eta[i];
+  for (int i = 0; i < 6; i++) *o++ = nu[i];
+  for (int j = 0; j < n; j++) *o++ = qpos[q_adr[j]];
+  for (int j = 0; j < n; j++) *o++ = qvel[v_adr[j]];
+  for (int j = 0; j < h; j++) *o++ = act[act_adr[j]];
+  /* pose_errors_body(eta, eta0) */
+  const double* e0 = ref;
+  double cf = cos(eta[3]), sf = sin(eta[3]);
+  double ct = cos(eta[4]), st = sin(eta[4]);
+  double cp = cos(eta[5]), sp = sin(eta[5]);
+  double dx = eta[0] - e0[0], dy = eta[1] - e0[1], dz = eta[2] - e0[2];
+  *o++ = cp*ct*dx + sp*ct*dy - st*dz;
+  *o++ = (cp*st*sf - sp*cf)*dx + (sp*st*sf + cp*cf)*dy + ct*sf*dz;
+  *o++ = (cp*st*cf + sp*sf)*dx + (sp*st*cf - cp*sf)*dy + ct*cf*dz;
+  const double pi = 3.141592653589793, two_pi = 2*3.141592653589793;
+  for (int i = 3; i < 6; i++) *o++ = py_mod(eta[i] - e0[i] + pi, two_pi) - pi;
+  for (int j = 0; j < n; j++) *o++ = tau[j];
+  /* StationKeeping._errors and _pose_reward */
+  const double* q0 = ref + 6;
+  double dp = sqrt(dx*dx + dy*dy + dz*dz);
+  double dq = fabs(quat[0]*q0[0] + quat[1]*q0[1] + quat[2]*q0[2] + quat[3]*q0[3]);
+  double da = 2.0*acos(dq < 1.0 ? dq : 1.0);
+  *o++ = tolerance(dp, params[0], params[1], params[4])*tolerance(da, params[2], params[3], params[4]);
+  return (int)(o - out);
+}
