@@ -57,3 +57,15 @@ def model_and_plant(model, plant, state, tau, voltage, wrench, current, **kw):
     ref = plant_accelerations(plant, state, tau, voltage, wrench, current)
     out = model.forward_dynamics(state, tau=tau, voltage=voltage, wrench=wrench, current=current, **kw)
     return out, ref
+
+
+def assert_model_matches_plant(model, plant, rng, count, names, rel, what="state"):
+    """``count`` random states and inputs (the plant's joints and thrusters) through both: every
+    output of ``names`` within ``rel`` (``assert_close``)."""
+    n, h = plant.n_joints, plant.n_thrusters
+    for k in range(count):
+        s = random_state(rng, n, h)
+        tau, volt, wrench, cur = random_inputs(rng, n, h)
+        out, ref = model_and_plant(model, plant, s, tau, volt, wrench, cur)
+        for name in names:
+            assert_close(getattr(out, name), getattr(ref, name), rel, f"{what} {k} {name}")

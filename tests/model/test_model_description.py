@@ -5,9 +5,8 @@ import re
 import numpy as np
 import pytest
 from model_helpers import (
-    assert_close,
+    assert_model_matches_plant,
     make_plant,
-    model_and_plant,
     random_inputs,
     random_state,
 )
@@ -88,13 +87,7 @@ def test_scaled_estimate_matches_the_plant_of_its_own_mjcf():
     e = URVM.thesis().estimated(scale=1.6, added_mass_coriolis=True, thrusters=True)
     plant = make_plant(e.to_mjcf())
     model = ArticulatedBodyModel(e)
-    rng = np.random.default_rng(2)
-    for _ in range(10):
-        s = random_state(rng, 3, 4)
-        tau, volt, wrench, cur = random_inputs(rng, 3, 4)
-        out, ref = model_and_plant(model, plant, s, tau, volt, wrench, cur)
-        assert_close(out.nu_dot, ref.nu_dot, 1e-8, "scaled nu_dot")
-        assert_close(out.qdd, ref.qdd, 1e-8, "scaled qdd")
+    assert_model_matches_plant(model, plant, np.random.default_rng(2), 10, ("nu_dot", "qdd"), 1e-8, "scaled")
     with pytest.raises(ValueError, match="estimated model"):
         URVM.thesis().estimated().to_mjcf()
 

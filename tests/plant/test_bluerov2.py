@@ -181,14 +181,8 @@ def test_plant_rests_at_the_static_equilibrium():
 
 def test_plant_matches_the_controller_model_at_random_states(desc):
     model = ArticulatedBodyModel(desc)
-    plant = helpers.make_plant(MJCF)
-    rng = np.random.default_rng(13)
-    for k in range(60):
-        s = helpers.random_state(rng, 4, 0)
-        tau, volt, wrench, cur = helpers.random_inputs(rng, 4, 0)
-        out, ref = helpers.model_and_plant(model, plant, s, tau, volt, wrench, cur)
-        for name in ("nu_dot", "qdd"):
-            helpers.assert_close(getattr(out, name), getattr(ref, name), 1e-8, f"state {k} {name}")
+    helpers.assert_model_matches_plant(model, helpers.make_plant(MJCF), np.random.default_rng(13), 60,
+                                       ("nu_dot", "qdd"), 1e-8)
 
 
 @pytest.mark.slow

@@ -83,14 +83,8 @@ def test_file_is_the_generated_one_and_parses(desc):
 
 def test_plant_matches_the_controller_model_at_random_states(desc):
     model = ArticulatedBodyModel(desc)
-    plant = helpers.make_plant(HEAVY)
-    rng = np.random.default_rng(17)
-    for k in range(40):
-        s = helpers.random_state(rng, 4, 8)
-        tau, volt, wrench, cur = helpers.random_inputs(rng, 4, 8)
-        out, ref = helpers.model_and_plant(model, plant, s, tau, volt, wrench, cur)
-        for name in ("nu_dot", "qdd", "omega_dot", "ua_dot"):
-            helpers.assert_close(getattr(out, name), getattr(ref, name), 1e-8, f"state {k} {name}")
+    helpers.assert_model_matches_plant(model, helpers.make_plant(HEAVY), np.random.default_rng(17), 40,
+                                       ("nu_dot", "qdd", "omega_dot", "ua_dot"), 1e-8)
 
 
 def test_t200_bollard_thrust_and_rise_time_in_the_plant():
