@@ -292,8 +292,10 @@ class CentralizedSMC:
         if not callable(self.reference):
             raise ValueError(f"CentralizedSMC: reference must be callable (t, measurement) -> Reference, "
                              f"got {self.reference!r}")
-        from .native_centralized import select_backend
-        self._native, self.backend, self.backend_note = select_backend(self, backend)
+        from .native import select_backend
+        from .native_centralized import NativeCentralized
+        self._native, self.backend, self.backend_note = select_backend(
+            lambda: NativeCentralized(self), backend, "CentralizedSMC")
         self.reset()
 
     def reset(self):

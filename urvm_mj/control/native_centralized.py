@@ -180,19 +180,3 @@ class NativeCentralized(OwnsHandle):
         if rc:
             raise RuntimeError(f"urvm_cen_bench: update failed with code {rc}")
         return ns
-
-
-def select_backend(ctl, backend):
-    """(NativeCentralized or None, "native" | "python", why not native), as StationKeeper's: None =
-    native when built and supported, else Python with the reason; "native" = native or the error."""
-    if backend not in (None, "native", "python"):
-        raise ValueError(f"CentralizedSMC: backend must be 'native', 'python' or None, got {backend!r}")
-    if backend == "python":
-        return None, "python", "backend='python' asked for"
-    from ..native import NativeUnavailable
-    try:
-        return NativeCentralized(ctl), "native", ""
-    except (NativeUnavailable, NativeRefused) as e:
-        if backend == "native":
-            raise
-        return None, "python", str(e)

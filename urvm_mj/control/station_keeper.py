@@ -262,18 +262,6 @@ def _refuse_absurd(m, cause):
 
 
 def _select_backend(keeper, backend):
-    """(NativeKeeper or None, "native" | "python", why not native). backend None: native when the
-    library is built and takes the configuration, else Python; "native": native or an error
-    naming why not; "python": the reference implementation."""
-    if backend not in (None, "native", "python"):
-        raise ValueError(f"StationKeeper: backend must be 'native', 'python' or None, got {backend!r}")
-    if backend == "python":
-        return None, "python", "backend='python' asked for"
-    from ..native import NativeUnavailable
-    from .native import NativeKeeper, NativeRefused
-    try:
-        return NativeKeeper(keeper), "native", ""
-    except (NativeUnavailable, NativeRefused) as e:
-        if backend == "native":
-            raise
-        return None, "python", str(e)
+    """(NativeKeeper or None, "native" | "python", why not native): ``control.native.select_backend``."""
+    from .native import NativeKeeper, select_backend
+    return select_backend(lambda: NativeKeeper(keeper), backend, "StationKeeper")
