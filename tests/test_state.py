@@ -3,8 +3,7 @@ the bits of the one-state forms (the closed loop's recorded series, the batched 
 rely on it), including the identity, gimbal lock, signed zeros and quaternions far from unit norm."""
 import numpy as np
 
-from urvm_mj.env.physics import unit_quaternion
-from urvm_mj.state import free_joint_to_fossen, rotation_to_euler, unit_quaternions
+from urvm_mj.state import free_joint_to_fossen, rotation_to_euler, unit_quaternion
 
 
 def _states(n=4000, seed=0):
@@ -30,9 +29,9 @@ def test_free_joint_to_fossen_batch_rows_are_the_single_state_bits():
     assert eta3.reshape(-1, 6).tobytes() == eta.tobytes() and nu3.reshape(-1, 6).tobytes() == nu.tobytes()
 
 
-def test_unit_quaternions_rows_are_the_single_bits_and_unit():
+def test_unit_quaternion_rows_are_the_single_bits_and_unit():
     q, _ = _states(seed=1)
-    u = unit_quaternions(q[:, 3:7])
+    u = unit_quaternion(q[:, 3:7])
     assert all(unit_quaternion(q[i, 3:7]).tobytes() == u[i].tobytes() for i in range(len(q)))
     assert np.allclose(np.linalg.norm(u, axis=1), 1.0, rtol=0, atol=4e-16)
 

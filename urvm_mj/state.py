@@ -159,16 +159,19 @@ _R_PRODUCTS = np.array([[10, 6, 7, 6, 5, 11, 7, 11, 5],
 _R_SIGN = np.array([1.0, -1.0, 1.0, 1.0, 1.0, -1.0, -1.0, 1.0, 1.0])
 
 
-def unit_quaternions(q):
-    """q / |q| over the last axis of a batch (n, 4), |q| summed as w^2 + x^2 + y^2 + z^2 in that order
-    (the bits of the one-state formulas)."""
+def unit_quaternion(q):
+    """q / |q| over the last axis, |q| summed as w^2 + x^2 + y^2 + z^2 in that order: the same bits
+    for one quaternion (Python floats, faster on one) and for each row of a batch (no BLAS reduction)."""
+    if q.ndim == 1:
+        w, x, y, z = q.tolist()
+        return q / np.sqrt(w * w + x * x + y * y + z * z)
     qq = q * q
     return q / np.sqrt(qq[..., 0] + qq[..., 1] + qq[..., 2] + qq[..., 3])[..., None]
 
 
 def _fossen_batch(qpos, qvel):
     """``free_joint_to_fossen``'s operations on a batch, entry for entry those of one state."""
-    u = unit_quaternions(qpos[..., 3:7])
+    u = unit_quaternion(qpos[..., 3:7])
     lead = u.shape[:-1]
     uu = np.take((u[..., :, None] * u[..., None, :]).reshape(lead + (16,)), _R_PRODUCTS, axis=-1)
     t = 2 * (uu[..., 0, :] + uu[..., 1, :] * _R_SIGN)

@@ -120,10 +120,9 @@ class BatchEnv:
     def _sync(self):
         """Each copy's state as its own env would have it after the compiled steps: its task's held
         action (``hold_row``), its physics' held inputs, its step count and reset flag."""
-        for i, e in enumerate(self._envs):
+        for i, (e, ph) in enumerate(zip(self._envs, self._physics)):
             if self._rows is not None:
-                self._tasks[i].hold_row(self._physics[i], self._rows[i])
-                ph = self._physics[i]
+                self._tasks[i].hold_row(ph, self._rows[i])
                 ph.compiled_done(ph.compiled_loop(), cl.WHY_OK)
             e._step_count = int(self._count[i])
             e._reset_next_step = bool(self._last[i])
@@ -230,8 +229,7 @@ class BatchEnv:
         failed copy's error raised naming it (as ``compiled_done`` raises it: a PhysicsError for a
         diverged copy)."""
         self._sync()
-        bad = [i for i in range(self.n) if whys[i] != cl.WHY_OK]
-        i = bad[0]
+        i = int(np.flatnonzero(whys)[0])
         ph = self._physics[i]
         self._each([i], lambda e, k: ph.compiled_done(ph.compiled_loop(), int(whys[i])))
         raise AssertionError(f"unreachable: copy {i} failed with {int(whys[i])} but raised nothing")

@@ -39,20 +39,10 @@ from ..loop import native as cl
 from ..plant import Plant, SimulationDiverged
 from ..plant.layer import callbacks
 from ..scenarios import PiecewiseTorque, SinusoidTorque
-from ..state import quat_to_rotation
+from ..state import quat_to_rotation, unit_quaternion
 
 LOOPS = (None, "native", "python")
 N_TOTAL = 2**62          # the compiled loop's step budget: an env never reaches it
-
-
-def unit_quaternion(q):
-    """q / |q| over the last axis, elementwise (the same bits for one quaternion and for a batch:
-    no BLAS reduction)."""
-    if q.ndim == 1:    # Python floats: IEEE, the bits of numpy's elementwise loops, faster on one
-        w, x, y, z = q.tolist()
-        return q / np.sqrt(w * w + x * x + y * y + z * z)
-    w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
-    return q / np.sqrt(w * w + x * x + y * y + z * z)[..., None]
 
 
 _HELD = "held torques"

@@ -34,11 +34,11 @@ from ..hydro import Constant
 from ..model import URVM
 from ..plant import Plant
 from ..state import components as _parts
-from ..state import free_joint_to_fossen
+from ..state import free_joint_to_fossen, unit_quaternion
 from ..state import ufunc as _ufunc
 from . import observe
 from .limits import TORQUE_LIMIT, VOLTAGE_LIMIT, steady_thrust, wrench_bounds
-from .physics import EnvDrive, URVMPhysics, unit_quaternion
+from .physics import EnvDrive, URVMPhysics
 
 CONTROL_TIMESTEP = 0.01    # s: 10 physics steps of the Plant's 1 ms
 DEFAULT_TIME_LIMIT = {"station_keeping": 10.0, "station_keeping_wrench": 10.0, "reach": 5.0}

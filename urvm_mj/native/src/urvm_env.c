@@ -14,7 +14,7 @@
 #include <math.h>
 
 /* urvm_loop.c */
-void urvm_fossen(const double* qpos, const double* qvel, double eta[6], double nu[6]);
+void urvm_fossen(const double* qpos, const double* qvel, double eta[6], double nu[6], double* quat);
 
 /* numpy.mod(a, b) for doubles (npy_divmod's remainder: the sign of b, +-0 as b's) */
 static double py_mod(double a, double b) {
@@ -64,12 +64,7 @@ int urvm_env_station_obs(const double* qpos, const double* qvel, const double* a
                          const int* q_adr, const int* v_adr, const int* act_adr, int n, int h,
                          const double* ref, const double* tau, const double* params, double* out) {
   double eta[6] = {0}, nu[6] = {0}, quat[4] = {1.0, 0.0, 0.0, 0.0};
-  if (free_base) {
-    urvm_fossen(qpos, qvel, eta, nu);
-    double w = qpos[3], x = qpos[4], y = qpos[5], z = qpos[6];
-    double nrm = sqrt(w*w + x*x + y*y + z*z);
-    quat[0] = w/nrm; quat[1] = x/nrm; quat[2] = y/nrm; quat[3] = z/nrm;
-  }
+  if (free_base) urvm_fossen(qpos, qvel, eta, nu, quat);
   double* o = out;
   for (int i = 0; i < 3; i++) *o++ = eta[i];
   for (int i = 0; i < 4; i++) *o++ = quat[i];

@@ -77,12 +77,14 @@ typedef struct {
 int urvm_loop_abi(void) { return LOOP_ABI; }
 int urvm_loop_struct_size(void) { return (int)sizeof(UrvmLoop); }
 
-/* urvm_mj.state.free_joint_to_fossen for one state, operation for operation (also urvm_env.c's) */
-void urvm_fossen(const double* qpos, const double* qvel, double eta[6], double nu[6]) {
+/* urvm_mj.state.free_joint_to_fossen for one state, operation for operation (also urvm_env.c's);
+ * quat (or NULL): the unit quaternion [w x y z] on the way (urvm_mj.state.unit_quaternion's bits) */
+void urvm_fossen(const double* qpos, const double* qvel, double eta[6], double nu[6], double* quat) {
   double w = qpos[3], x = qpos[4], y = qpos[5], z = qpos[6];
   double v0 = qvel[0], v1 = qvel[1], v2 = qvel[2];
   double nrm = sqrt(w*w + x*x + y*y + z*z);
   w = w/nrm; x = x/nrm; y = y/nrm; z = z/nrm;
+  if (quat) { quat[0] = w; quat[1] = x; quat[2] = y; quat[3] = z; }
   double R00 = 1 - 2*(y*y + z*z), R01 = 2*(x*y - z*w), R02 = 2*(x*z + y*w);
   double R10 = 2*(x*y + z*w), R11 = 1 - 2*(x*x + z*z), R12 = 2*(y*z - x*w);
   double R20 = 2*(x*z - y*w), R21 = 2*(y*z + x*w), R22 = 1 - 2*(x*x + y*y);
@@ -130,7 +132,7 @@ static int measure(UrvmLoop* L, double t, const double* tau, double* in) {
   mjData* d = L->d;
   int n = L->n, h = L->h;
   in[0] = t;
-  if (L->free_base) urvm_fossen(d->qpos, d->qvel, in + 1, in + 7);
+  if (L->free_base) urvm_fossen(d->qpos, d->qvel, in + 1, in + 7, NULL);
   else for (int i = 1; i < 13; i++) in[i] = 0.0;
   double *q = in + 13, *qd = q + n, *tq = qd + n, *om = tq + n, *cur = om + h;
   for (int j = 0; j < n; j++) { q[j] = d->qpos[L->q_adr[j]]; qd[j] = d->qvel[L->v_adr[j]]; tq[j] = tau[j]; }
