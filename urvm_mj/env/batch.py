@@ -13,10 +13,11 @@ is bit for bit what the copy alone returns, whatever the thread count).
 The compiled batch (every copy on the compiled loop, ``URVMPhysics.set_compiled_inputs``, and a
 task whose ``batch_rows`` gives the loops' input rows: station_keeping, station_keeping_wrench):
 one foreign call per step writes the actions into the copies' loops, steps them on the C thread
-pool of ``urvm_mj/native/src/urvm_pool.c`` (no GIL, no Python thread handoffs) and writes their raw
-states into one array, from which the task computes every observation and reward at once. The
-copies' own bookkeeping (their physics' held inputs, their env's step count) is brought up to date
-when it is looked at: ``envs``, ``tasks`` and ``physics`` do that before they return. Other tasks
+pool of ``urvm_mj/native/src/urvm_pool.c`` (no GIL, no Python thread handoffs) and writes every
+copy's observation and reward (``urvm_mj.env.observe``'s compiled twin of the task's formulas)
+into one array, on the copy's own thread. The copies' own bookkeeping (their physics' held
+inputs, their env's step count) is brought up to date when it is looked at: ``envs``, ``tasks``
+and ``physics`` do that before they return. Other tasks
 (reach, ee_tracking, user pilots) step copy by copy, on Python threads when there are several.
 
 Auto-reset (dm_env's convention, Gymnasium's "next step"): a copy whose step was LAST is reset by
@@ -213,14 +214,13 @@ class BatchEnv:
         if whys.any():
             self._fail(whys)
         self._count += 1
-        if keys is None:      # per copy, up to date: after_step, then reward and observation
+        if keys is None:      # per copy, up to date, in dm_control's order: after_step, reward, end, obs
             self._sync()
             self._each(range(self.n), lambda e, k: None)
+            reward = self._cls.batch_reward(self._tasks, self._physics)
+            step_type, discount = self._ends()
+            return BatchStep(step_type, reward, discount, self._observe())
         step_type, discount = self._ends()
-        if keys is None:
-            self._sync()
-            return BatchStep(step_type, self._cls.batch_reward(self._tasks, self._physics), discount,
-                             self._observe())
         obs, reward = observe.split(out, keys)
         return BatchStep(step_type, reward, discount, self._flatten(obs))
 

@@ -71,12 +71,13 @@ class StationObserver:
         self._struct = a
 
     def row(self, ref, tau):
-        """The observation row (a new array) at the data's current state; ref = [eta0, quat0] (10),
-        tau = the pilot's torques (n)."""
+        """The observation row at the data's current state (this observer's buffer, overwritten by
+        the next call: ``split`` copies what it hands out); ref = [eta0, quat0] (10), tau = the
+        pilot's torques (n)."""
         self._ref[:] = ref
         self._tau[:] = tau
         self._fn(*self._args)
-        return self._row.copy()
+        return self._row
 
 
 def observer(physics, params):
