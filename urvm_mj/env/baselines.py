@@ -22,6 +22,7 @@ import numpy as np
 
 from . import load
 from .ee_tracking import CentralizedPolicy
+from .tasks import observed_measurement
 
 
 def zero_policy(environment):
@@ -36,9 +37,8 @@ class SMCPolicy:
     thruster voltages (its own ThrusterDriver then runs at the control timestep)."""
 
     def __init__(self, environment, desc=None, model="aba", gains=None, allocation="even"):
-        from ..control import Measurement, StationKeeper
+        from ..control import StationKeeper
         from ..model import URVM
-        self._measurement = Measurement
         self.desc = URVM.thesis().estimated() if desc is None else desc
         self.dt = environment.control_timestep()
         self.spec = environment.action_spec()
@@ -51,9 +51,7 @@ class SMCPolicy:
             self.keeper.reset()
             self._k = 0
         o = time_step.observation
-        m = self._measurement(t=self._k * self.dt, eta=np.concatenate((o["position"], o["euler"])),
-                              nu=o["body_velocity"], q=o["joint_positions"], qd=o["joint_velocities"],
-                              tau=o["pilot_torque"], omega=o["propeller_rates"])
+        m = observed_measurement(o, self._k * self.dt, o["pilot_torque"])
         self._k += 1
         volts = self.keeper(m)
         if self.spec.name == "voltage":        # station_keeping: the keeper's own thruster loop

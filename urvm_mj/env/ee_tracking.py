@@ -16,7 +16,7 @@ from dm_control.utils import rewards
 
 from ..control.centralized import CentralizedGains, DOFGains
 from ..control.redundancy import Circle, path_point
-from .tasks import DEFAULT_TIME_LIMIT, Reach, _environment
+from .tasks import DEFAULT_TIME_LIMIT, Reach, _environment, observed_measurement
 
 DEFAULT_TIME_LIMIT.setdefault("ee_tracking", 3.0)     # s: the episode length, beside the other tasks'
 EE_TOLERANCE, EE_MARGIN = 0.005, 0.05     # m
@@ -84,11 +84,9 @@ class CentralizedPolicy:
     10 ms)."""
 
     def __init__(self, environment, desc=None, gains=None, ik_gains=None):
-        from ..control import Measurement
         from ..control.centralized import CentralizedSMC
         from ..control.redundancy import TaskPriorityReference
         from ..model import URVM
-        self._measurement = Measurement
         self.desc = URVM.thesis().estimated() if desc is None else desc
         self.dt = environment.control_timestep()
         self.spec = environment.action_spec()
@@ -106,9 +104,7 @@ class CentralizedPolicy:
             self._k = 0
         o = time_step.observation
         self._target = (np.array(o["ee_desired"]), np.array(o["ee_desired_velocity"]))
-        m = self._measurement(t=self._k * self.dt, eta=np.concatenate((o["position"], o["euler"])),
-                              nu=o["body_velocity"], q=o["joint_positions"], qd=o["joint_velocities"],
-                              tau=np.zeros(np.size(o["joint_positions"])), omega=o["propeller_rates"])
+        m = observed_measurement(o, self._k * self.dt, np.zeros(np.size(o["joint_positions"])))
         self._k += 1
         cmd = self.ctl(m)
         return np.clip(np.concatenate((cmd.tau, cmd.voltage)), self.spec.minimum, self.spec.maximum)

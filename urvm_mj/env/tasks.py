@@ -29,6 +29,7 @@ from dm_env import specs
 
 from .. import scenarios
 from ..checks import count, scalar, vector
+from ..control import Measurement
 from ..control import pose_errors_body as pose_error
 from ..hydro import Constant
 from ..model import URVM
@@ -132,6 +133,14 @@ def measurements(physics):
     physics (copies of one plant) as (n, ...) arrays with the bits of each alone."""
     plant = physics.plant if isinstance(physics, URVMPhysics) else physics[0].plant
     return _measure(plant, *raw_state(physics))
+
+
+def observed_measurement(obs, t, tau):
+    """The controller's ``Measurement`` at time t from an observation (what the vehicle measures) and
+    the joint torques ``tau`` it knows are commanded: what the baseline policies control from."""
+    return Measurement(t=t, eta=np.concatenate((obs["position"], obs["euler"])), nu=obs["body_velocity"],
+                       q=obs["joint_positions"], qd=obs["joint_velocities"], tau=tau,
+                       omega=obs["propeller_rates"])
 
 
 def to_body(quat, v):
