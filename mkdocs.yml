@@ -84,6 +84,7 @@ nav:
   - Environments: environments.md
   - Studies: studies.md
   - Platform: platform.md
+  - Identifying a vehicle from its logs: identify.md
   - Centralized control: centralized-control.md
   - The native plugin: native.md
   - Performance (generated): performance.md
@@ -100,3 +101,4 @@ nav:
       - urvm_mj.native, batch: api/native.md
       - urvm_mj.loop: api/loop.md
       - urvm_mj.studies: api/studies.md
+      - urvm_mj.identify: api/identify.md

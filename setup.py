@@ -28,7 +28,7 @@ class BuildPlugin(build_ext):
                       + glob.glob(os.path.join(mj, "libmujoco*.dylib")))
         if not libs:
             raise RuntimeError(f"no libmujoco shared library in the mujoco wheel at {mj}")
-        ext.include_dirs = [os.path.join(mj, "include")]
+        ext.include_dirs = [os.path.join(mj, "include"), os.path.join("urvm_mj", "native", "src")]
         ext.extra_compile_args = ["-std=c11", "-O3", "-fno-math-errno", "-pthread"]
         origin = "@loader_path" if libs[0].endswith(".dylib") else "$ORIGIN"
         ext.extra_link_args = [libs[0], f"-Wl,-rpath,{origin}/../../mujoco", "-lm", "-pthread"]
@@ -39,13 +39,10 @@ class BuildPlugin(build_ext):
 
 
 setup(
-    ext_modules=[Extension("urvm_mj.native._urvm_hydro", sources=["urvm_mj/native/src/urvm_hydro.c",
-                                                                 "urvm_mj/native/src/urvm_control.c",
-                                                                 "urvm_mj/native/src/urvm_loop.c",
-                                                                 "urvm_mj/native/src/urvm_sensors.c",
-                                                                 "urvm_mj/native/src/urvm_centralized.c",
-                                                                 "urvm_mj/native/src/urvm_pool.c",
-                                                                 "urvm_mj/native/src/urvm_env.c"],
+    ext_modules=[Extension("urvm_mj.native._urvm_hydro",
+                           # every C unit of the library, in a fixed order (the build is reproducible)
+                           sources=sorted(glob.glob("urvm_mj/native/src/*.c")),
+                           depends=sorted(glob.glob("urvm_mj/native/src/*.h")),
                            optional=True)],
     cmdclass={"build_ext": BuildPlugin},
 )

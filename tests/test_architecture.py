@@ -46,12 +46,15 @@ DOORS = {   # node -> the nodes it may import
     "viz": LAWS | {"plant", "records"},
     "loop": LAWS | {"plant", "model", "control", "native", "records", "scenarios"},   # the compiled loop
     "env": LAWS | {"plant", "model", "control", "scenarios", "loop", "native"},
-    "studies": LAWS | {"plant", "model", "control", "loop", "records", "scenarios", "native"},
+    "studies": LAWS | {"plant", "model", "control", "loop", "records", "scenarios", "native", "experiments"},
+    "identify": LAWS | {"model", "experiments"},   # fits a model by replaying trials (pool_replay)
     "bench": ANY,
     "cli": ANY,
     "urvm_mj": ANY,   # the root facade (``from urvm_mj import Plant``); cycles through it still fail
 }
-ONLY_FROM = {("experiments", "viz"): {"urvm_mj.experiments.runner"}}   # the runner hands results to viz
+ONLY_FROM = {("experiments", "viz"): {"urvm_mj.experiments.runner"},    # the runner hands results to viz
+             # a study's folders and replays are claimed as the experiments' output folders are
+             ("studies", "experiments"): {"urvm_mj.studies.run", "urvm_mj.studies.results"}}
 
 
 # -- the checker ------------------------------------------------------------------------------------

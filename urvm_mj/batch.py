@@ -17,6 +17,8 @@ does not depend on the number of threads (bit-identical).
 For parameter errors, build one Plant per case from an edited spec (``with_annotation``) and pass
 the list: ``run_batch([Plant(with_annotation(spec, "urvm:vehicle:added_mass", am)) for am in ...], ...)``.
 """
+import os
+import time
 from dataclasses import dataclass
 
 import mujoco
@@ -28,6 +30,13 @@ from .state import State, free_joint_to_fossen
 
 STATE_SPEC = mujoco.mjtState.mjSTATE_FULLPHYSICS
 CONTROL_SPEC = mujoco.mjtState.mjSTATE_CTRL | mujoco.mjtState.mjSTATE_QFRC_APPLIED
+# A long batch runs as consecutive rollouts of about this many seconds each: between two, Python runs
+# its signal handlers (Ctrl-C), which it cannot do inside one C call. Each continues from the FULLPHYSICS
+# state the previous one ended in, which is the whole state of a constraint-free model (the solver's
+# warmstart is the only state a row leaves out, and only a model with constraints reads it), so the
+# result is the same bits as one rollout (tests/native/test_rollout_and_batch.py).
+CHUNK_SECONDS = 0.1
+FIRST_CHUNK = 64      # steps of the first rollout, which measures the step time
 
 
 @dataclass(frozen=True)
@@ -172,7 +181,10 @@ def run_batch(plants, n_steps, *, tau=None, voltage=None, states=None, currents=
     tau, voltage: joint torques and thruster voltages, (n,) for all, (n_cases, n) per case or
       (n_cases, n_steps, n) per step.
     currents: per-case Constant / Step / Pulse; wrenches: per-case body-frame [X Y Z K M N].
-    n_threads: rollout threads (default: one per CPU, at most the number of cases).
+    n_threads: rollout threads, a whole number >= 1 (default: one per CPU); never more than the
+      number of cases (each thread holds an MjData of its own).
+    A long batch returns to Python every ~0.1 s (``CHUNK_SECONDS``) so that Ctrl-C stops it; the
+    result is the same bits as one rollout.
     The per-case lists (``states``, ``currents``, ``wrenches``, and ``plants`` when several) have one
     entry per case or a single one for all. A case whose state stops being finite or bounded raises
     ``SimulationDiverged`` naming the case, the step and its last sane state, as ``Plant.step`` would.
@@ -196,17 +208,62 @@ def run_batch(plants, n_steps, *, tau=None, voltage=None, states=None, currents=
     qfrc = np.zeros((C, T, m0.nv))
     qfrc[:, :, p0.dof_adr] = tau
     control = np.concatenate((ctrl, qfrc), axis=2)
-    if n_threads is None:
-        import os
-        n_threads = max(1, min(os.cpu_count() or 1, n_cases))
+    n_threads = min(os.cpu_count() or 1 if n_threads is None else n_threads, n_cases)
     datas = [mujoco.MjData(m0) for _ in range(n_threads)]
     for d in datas:
         quiet_divergence_warnings(d)
-    with np.errstate(all="ignore"):   # a divergence is reported below, not warned about
-        raw, _ = rollout.rollout(models, datas, init, control, control_spec=CONTROL_SPEC, nstep=n_steps)
+    steps = None if _constraint_free(models) else n_steps
+    raw = _rollout(models, datas, init, control, n_steps, steps)
     res = _unpack(p0, raw)
     _check_finite(p0, init, res)
     return res
+
+
+def _constraint_free(models):
+    """True when no model can have an active constraint (contact, equality, limit, friction loss),
+    whose solver would read the warmstart that a FULLPHYSICS row does not carry."""
+    D = mujoco.mjtDisableBit
+    for m in models if isinstance(models, list) else [models]:
+        off = m.opt.disableflags
+        if off & D.mjDSBL_CONSTRAINT:
+            continue
+        affinity = int(np.bitwise_or.reduce(m.geom_conaffinity)) if m.ngeom else 0
+        contact = not off & D.mjDSBL_CONTACT and (m.npair > 0 or m.nflex > 0
+                                                   or bool(np.any(m.geom_contype & affinity)))
+        equality = not off & D.mjDSBL_EQUALITY and m.neq > 0
+        limits = not off & D.mjDSBL_LIMIT and (np.any(m.jnt_limited) or np.any(m.tendon_limited))
+        friction = not off & D.mjDSBL_FRICTIONLOSS and (np.any(m.dof_frictionloss > 0)
+                                                         or np.any(m.tendon_frictionloss > 0))
+        if contact or equality or limits or friction:
+            return False
+    return True
+
+
+def _rollout(models, datas, init, control, n_steps, steps=None):
+    """``mujoco.rollout`` of ``n_steps`` steps as consecutive rollouts of ``steps`` steps each (None:
+    as many as take ~CHUNK_SECONDS; n_steps: one call), each from the state the last one ended in."""
+    nthread = len(datas) if len(datas) > 1 else 0
+    out, k, per_step = None, 0, None
+    with rollout.Rollout(nthread=nthread) as pool, np.errstate(all="ignore"):   # divergence: reported later
+        while k < n_steps:
+            if steps is not None:
+                n = min(steps, n_steps - k)
+            elif per_step is None:
+                n = min(FIRST_CHUNK, n_steps)
+            else:
+                n = min(max(1, int(CHUNK_SECONDS / per_step)), n_steps - k)
+            ctl = control if control.shape[1] == 1 else control[:, k:k + n]
+            t0 = time.perf_counter()
+            raw, _ = pool.rollout(models, datas, init, ctl, control_spec=CONTROL_SPEC, nstep=n)
+            per_step = max(time.perf_counter() - t0, 1e-9) / n
+            if n == n_steps:
+                return raw
+            if out is None:     # untouched pages cost nothing: an interrupted batch never fills them
+                out = np.empty((raw.shape[0], n_steps, raw.shape[2]))
+            out[:, k:k + n] = raw
+            init = raw[:, -1]
+            k += n
+    return out
 
 
 def _plant_list(plants):

@@ -83,3 +83,17 @@ def step_count(duration, timestep, name="duration"):
         raise ValueError(f"{name} = {d:g} s is less than one plant step ({timestep:g} s): nothing to "
                          f"simulate; give {name} >= {timestep:g} s")
     return n
+
+
+# the most steps one run may be asked for: far beyond any run's wall time, within a C int64 counter
+MAX_STEPS = 1 << 62
+
+
+def run_steps(duration, timestep, name="duration"):
+    """``step_count`` of a run, also refused (a ValueError naming ``name``, not an OverflowError)
+    when it is more steps than ``MAX_STEPS`` (e.g. a duration of 1e308 s)."""
+    d = scalar(duration, name, positive=True)
+    if not d / timestep < MAX_STEPS:
+        raise ValueError(f"{name} = {d:g} s is more than 2**62 plant steps of {timestep:g} s: give a "
+                         f"shorter {name}")
+    return step_count(d, timestep, name)

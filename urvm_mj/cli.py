@@ -27,7 +27,10 @@ def _experiment_parser(sub):
     p.add_argument("--quiet", action="store_true", help="no progress lines")
     p.add_argument("--trial", nargs="+", action="extend", metavar="DIR/ID",
                    help="pool-replay only: trial(s) to replay, DIR/ID (DIR holds traj<ID>_*.csv) or "
-                        "a shipped ID; default: the 12 shipped _alt_ trials")
+                        "a shipped ID, or 'all' (every shipped trial); default: the 12 shipped _alt_ trials")
+    p.add_argument("--mjcf", metavar="PATH_OR_SHIPPED_NAME",
+                   help="pool-replay only: the model to replay (an MJCF file or a shipped name such as "
+                        "bluerov2-alpha5.xml, the default)")
     return p
 
 
@@ -51,6 +54,8 @@ def main(argv=None):
     _experiment_parser(sub)
     from .studies.cli import add_parser as _study_parser
     _study_parser(sub)
+    from .identify.cli import add_parser as _identify_parser
+    _identify_parser(sub)
     _bench_parser(sub)
     args = ap.parse_args(argv)
     if args.cmd == "experiment":
@@ -61,19 +66,23 @@ def main(argv=None):
         from .experiments.output import OutputError
         from .experiments.runner import RecordingFailed, run_experiment
         extra = {}
-        if args.trial:
+        for opt, value in (("--trial", args.trial), ("--mjcf", args.mjcf)):
+            if value is None:
+                continue
             if args.name != "pool-replay":
-                print(f"urvm-mj experiment: --trial is an option of pool-replay, not of {args.name}",
+                print(f"urvm-mj experiment: {opt} is an option of pool-replay, not of {args.name}",
                       file=sys.stderr)
                 return 2
-            try:   # every trial read (and refused) before the output folder is claimed
-                from .experiments.pool_replay import load_trial
-                for t in args.trial:
-                    load_trial(t)
+            try:   # every trial read and the model built (or refused) before the output folder is claimed
+                from .experiments import pool_replay
+                if opt == "--trial":
+                    pool_replay.load_trials(value)
+                else:
+                    pool_replay.check_model(value)
             except (OSError, ValueError) as e:
-                print(f"urvm-mj experiment: --trial: {e}", file=sys.stderr)
+                print(f"urvm-mj experiment: {opt}: {e}", file=sys.stderr)
                 return 2
-            extra["trial"] = args.trial
+            extra[opt[2:]] = value
         try:
             folder, result = run_experiment(args.name, args.out, overwrite=args.overwrite, rerun=args.rerun,
                                             realtime=args.realtime, progress=not args.quiet, **extra)
@@ -86,6 +95,9 @@ def main(argv=None):
         print(f"{args.name}: results in {folder}")
         print(json.dumps(result.metrics, indent=2, sort_keys=True))
         return 0
+    if args.cmd == "identify":
+        from .identify.cli import main as identify_main
+        return identify_main(args)
     if args.cmd == "study":
         from .studies.cli import main as study_main
 

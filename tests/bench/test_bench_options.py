@@ -26,6 +26,10 @@ BAD = [
     ("viz", "--duration", "0", "a number > 0"),
     ("viz", "--live-steps", "0", "a whole number >= 1"),
     ("viz", "--repeats", "0", "a whole number >= 1"),
+    ("control", "--experiment-seconds", "0", "a number >= 0.01"),
+    ("control", "--experiment-seconds", "nan", "a number >= 0.01"),
+    ("replay", "--threads", "0", "a whole number >= 1"),
+    ("replay", "--duration", "0", "a number > 0"),
 ]
 
 
@@ -61,3 +65,26 @@ def test_good_values_still_parse():
     assert number()("3") == 3 and number(float, 0)("0") == 0.0 and number(float, 0, above=True)("0.5") == 0.5
     with pytest.raises(argparse.ArgumentTypeError):
         number(float, 0, above=True)("0")
+
+
+def test_plant_bench_puts_the_dry_rollout_and_the_ratios_beside_the_full_rows():
+    """The dry rows the plugin's speed is held to are in the same report: each rollout row carries
+    the dry model's rollout and full/dry, and ``ratios`` repeats the rows' own numbers."""
+    from urvm_mj.bench import plant
+    from urvm_mj.plant import backends
+    report = plant.run(argparse.Namespace(steps=8, repeats=1, threads=1, batch=2, closed_loop=0.0))
+    rows = {(r["integrator"], r["backend"]): r for r in report["rows"]}
+    if not backends.native_available()[0]:
+        assert report["rollout"] == [] and "native_unavailable" in report
+        return
+    assert [r["integrator"] for r in report["rollout"]] == ["euler", "rk4"]
+    for r in report["rollout"]:
+        assert r["steps"] == 2 and r["cases"] == 2 and r["dry_steps_per_s"] > 0
+        assert r["full_over_dry"] == pytest.approx(r["steps_per_s"] / r["dry_steps_per_s"], rel=1e-12)
+        q = report["ratios"][r["integrator"]]
+        assert q["rollout_over_dry"] == r["full_over_dry"]
+        for backend in ("engine", "native"):
+            assert q[f"{backend}_over_dry"] == rows[(r["integrator"], backend)]["ratio_to_dry"]
+    assert report["targets"] == {"engine_over_dry_at_most": 1.25, "rollout_over_dry_at_least": 0.9}
+    text = plant.table(report)
+    assert "full/dry" in text and "ratios rk4: " in text and "engine/dry" in text

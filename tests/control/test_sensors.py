@@ -1,5 +1,7 @@
 """Sensors on the Measurement (control/sensors.py) and their C port (native/src/urvm_sensors.c)."""
+import copy
 import math
+import pickle
 
 import numpy as np
 import pytest
@@ -122,6 +124,72 @@ def test_bad_configuration_and_input_are_named():
         s.apply(0.5, np.zeros(SIZE))
     with pytest.raises(ValueError, match="not finite"):
         s.apply(float("nan"), np.zeros(SIZE))
+
+
+@pytest.mark.parametrize("field, value", [
+    ("sigma", 1j), ("sigma", {}), ("sigma", object()), ("sigma", [0.1, "a", 0.2]), ("sigma", True),
+    ("bias", 10 ** 400), ("bias", [None, 1.0, 2.0]), ("quantum", [[0.1, 0.1, 0.1]]), ("quantum", "0.1"),
+    ("rate", 5e-324), ("rate", 10 ** 400), ("rate", 1j), ("rate", "5"), ("rate", float("nan")),
+], ids=lambda v: repr(v)[:12])
+def test_a_field_that_is_not_usable_real_numbers_is_refused_naming_channel_and_field(field, value):
+    """Complex, strings, objects, bools, ints beyond float range, a rate whose period 1 / rate is
+    infinite: a ValueError naming the channel and field (not numpy's TypeError or OverflowError, not
+    a C twin that refuses its packed buffer)."""
+    with pytest.raises(ValueError, match=rf"^Sensors: attitude\.{field}: need "):
+        Sensors(N, H, attitude={field: value})
+
+
+def test_quantising_or_holding_beyond_float_range_gives_inf_in_python_as_in_c():
+    """y / quantum and (t - t0) / period may overflow: the Python floor keeps inf as C's floor does (no
+    OverflowError), bit for bit with the C port, and a sample rate so high that the sample index
+    overflows holds from then on in both."""
+    require_native()
+    py = Sensors(N, H, position={"quantum": 5e-324}, joint_rates={"quantum": 1e-310},
+                 attitude={"rate": 1e308, "sigma": 0.1})
+    c = NativeSensors(py)
+    for i, x in enumerate(truths(5)):
+        a, b = py.apply(2.0 * i, x), c.apply(2.0 * i, x)
+        assert a.tobytes() == b.tobytes(), i
+    assert np.isinf(a[:3]).all() and np.isinf(a[12 + N:12 + 2 * N]).all()
+    assert a[3:6].tobytes() == py.apply(1e3, x)[3:6].tobytes()      # k = inf: held
+
+
+def test_the_python_and_c_twins_hand_a_run_over_bit_for_bit():
+    """A Sensors sampled in turns by Python (``apply``) and by its C twin (as the compiled loop does),
+    and copied or pickled between turns, gives the bits of one sampled in Python throughout: the
+    noise counters, holds and latency queues pass from one twin to the other."""
+    require_native()
+    kw = dict(position={"sigma": 0.1, "rate": 300.0}, attitude={"quantum": 1e-3, "latency": 2},
+              joint_rates={"sigma": 0.01, "bias": 0.5, "latency": 3, "rate": 150.0},
+              propeller_rates={"sigma": 1.0, "latency": 1})
+    ref, s = Sensors(N, H, seed=7, **kw), Sensors(N, H, seed=7, **kw)
+    turns = [("python", 3), ("c", 5), ("python", 1), ("copy", 0), ("c", 4), ("pickle", 0), ("python", 2),
+             ("c", 1)]
+    i, xs = 0, truths(20, seed=4)
+    for who, count in turns:
+        if who in ("copy", "pickle"):
+            s = copy.deepcopy(s) if who == "copy" else pickle.loads(pickle.dumps(s))
+        for _ in range(count):
+            t, x = 0.001 * i, xs[i]
+            want = ref.apply(t, x)
+            if who == "python":
+                got = s.apply(t, x)
+            else:
+                assert s.compiled is not None
+                got = s._native.apply(t, x)
+            assert got.tobytes() == want.tobytes(), (who, i)
+            i += 1
+
+
+def test_the_c_twin_reports_its_last_update_time():
+    require_native()
+    py = Sensors(N, H, position={"sigma": 0.1})
+    c = NativeSensors(py)
+    assert c.last_time() is None
+    c.apply(0.25, np.zeros(SIZE))
+    assert c.last_time() == 0.25
+    c.reset()
+    assert c.last_time() is None
 
 
 def test_measure_keeps_tau_and_current_and_sizes_from_the_description():

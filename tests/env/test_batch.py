@@ -1,5 +1,11 @@
 """BatchEnv: n copies stepped together give, row for row, the bits of the single envs (observations,
 rewards, discounts, step types, auto-resets), whatever the thread count; bad input names the copy."""
+import copy
+import pickle
+import subprocess
+import sys
+import textwrap
+
 import numpy as np
 import pytest
 from dm_control.rl import control
@@ -7,6 +13,7 @@ from native_build import require_native
 
 from urvm_mj import env
 from urvm_mj.env.batch import FIRST, LAST, MID, BatchEnv
+from urvm_mj.plant.threads import ConcurrentUse, held_by_another_thread
 
 SEEDS = (11, 12, 13)
 
@@ -278,3 +285,99 @@ def test_the_batch_buffers_are_checked():
     with pytest.raises(ValueError, match="does not fit"):
         batch.run(1, 1, None, out, None, None)
     assert cl.WHY_OK == 0
+
+
+def test_a_batch_env_used_by_another_thread_refuses_naming_itself():
+    """While one thread is inside a BatchEnv call, another thread's step, reset, look inside or copy
+    raises ConcurrentUse naming the BatchEnv, and leaves the copies as they were."""
+    b = BatchEnv("station_keeping", 2, seeds=0, threads=2)
+    b.reset()
+    b.step(np.zeros((2, 4)))
+    states = [ph.get_state().copy() for ph in b.physics]
+    with held_by_another_thread(b._guard):
+        for call in (lambda: b.step(np.zeros((2, 4))), b.reset, lambda: b.envs, lambda: copy.deepcopy(b)):
+            with pytest.raises(ConcurrentUse, match=r"^BatchEnv: called from thread .* while thread "
+                                                    r"'holder'"):
+                call()
+    assert all(np.array_equal(ph.get_state(), s) for ph, s in zip(b.physics, states))
+    b.step(np.zeros((2, 4)))     # handed back: it steps
+
+
+def test_one_batch_env_stepped_by_two_threads_is_an_error_not_a_crash():
+    """The race itself (a segfault before), in a fresh interpreter: each thread finishes or gets
+    ConcurrentUse; nothing else happens."""
+    code = textwrap.dedent("""
+        import threading
+        import numpy as np
+        from urvm_mj.env.batch import BatchEnv
+        from urvm_mj.plant.threads import ConcurrentUse
+        b = BatchEnv("station_keeping", 4, seeds=0, threads=2); b.reset()
+        got = []
+        def w():
+            try:
+                for _ in range(50):
+                    b.step(np.zeros((4, 4)))
+                got.append("done")
+            except ConcurrentUse as e:
+                got.append("refused" if "same BatchEnv" in str(e) else repr(e))
+        ts = [threading.Thread(target=w) for _ in range(2)]; [t.start() for t in ts]; [t.join() for t in ts]
+        assert len(got) == 2 and set(got) <= {"done", "refused"}, got
+        print("ok")
+    """)
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0 and r.stdout.strip() == "ok", (r.returncode, r.stdout, r.stderr)
+
+
+def _continue(b, actions):
+    out = []
+    for a in actions:
+        st = b.step(a)
+        out.append((st.step_type.copy(), st.reward.copy(), st.discount.copy(),
+                    {k: v.copy() for k, v in st.observation.items()}))
+    return out
+
+
+def _same_steps(x, y):
+    for (t1, r1, d1, o1), (t2, r2, d2, o2) in zip(x, y, strict=True):
+        assert np.array_equal(t1, t2) and np.array_equal(r1, r2) and np.array_equal(d1, d2)
+        assert o1.keys() == o2.keys() and all(np.array_equal(o1[k], o2[k]) for k in o1)
+
+
+@pytest.mark.parametrize("task, kw", [("station_keeping", {"pilot": "random", "random_current": 0.5}),
+                                      ("station_keeping_wrench", {"pilot": "random"}),
+                                      ("reach", {})])
+def test_a_copied_or_unpickled_batch_env_steps_on_bit_identically(task, kw):
+    """After some steps (the compiled batch built, for the station-keeping tasks), deepcopy and pickle
+    give independent BatchEnvs that go on, across an auto-reset, exactly as the original does."""
+    ek = {"time_limit": 0.3}
+    b = BatchEnv(task, 3, seeds=SEEDS, task_kwargs=kw, environment_kwargs=ek, threads=2)
+    b.reset()
+    rng = np.random.RandomState(3)
+    spec = b.action_spec()
+    actions = rng.uniform(spec.minimum, spec.maximum, size=(40, 3) + spec.shape)
+    _continue(b, actions[:5])
+    copies = [copy.deepcopy(b), pickle.loads(pickle.dumps(b))]
+    assert all(c.physics[0].plant is not b.physics[0].plant for c in copies)
+    ref = _continue(b, actions[5:])
+    for c in copies:
+        _same_steps(ref, _continue(c, actions[5:]))
+        c.close()
+    b.close()
+
+
+@pytest.mark.parametrize("seeds, words", [(-1, r" must be None or a whole number in \[0, 2\*\*32 - 1\], "
+                                                r"got int -1"),
+                                          (2**32 - 2, r" \+ 2 \(copy 2's seed\) .*got int 4294967296"),
+                                          (1.5, " must be None, one whole number .* got float 1.5"),
+                                          ("7", ".*got str '7'"), (True, ".*got bool True"),
+                                          ([1, 2, np.nan], r"\[2\] must be None or a whole number"),
+                                          ([1, 2], ".*3 seeds, got 2")])
+def test_seeds_are_checked_naming_the_argument_before_any_copy_is_reset(seeds, words):
+    b = BatchEnv("station_keeping", 3, seeds=0)
+    first = b.reset(seeds=5)
+    with pytest.raises(ValueError, match="BatchEnv: reset seeds" + words):
+        b.reset(seeds=seeds)
+    with pytest.raises(ValueError, match="BatchEnv: seeds" + words):
+        BatchEnv("station_keeping", 3, seeds=seeds)
+    again = b.step(np.zeros((3, 4))).observation   # the batch was not reset: it steps on from `first`
+    assert not np.array_equal(again["propeller_rates"], first["propeller_rates"])

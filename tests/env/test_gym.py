@@ -1,6 +1,10 @@
 """The Gymnasium adapter (shimmy and gymnasium are in the ``test`` extra)."""
+import copy
+import pickle
+
 import gymnasium
 import numpy as np
+import pytest
 import shimmy  # noqa: F401  (the adapter's dependency: a missing one fails here, not as a skip)
 
 from urvm_mj.env.gym import make
@@ -54,4 +58,65 @@ def test_vector_env_is_gymnasium_vector_api_and_equals_single_gym_envs():
         ended = term | trunc
         if step == 4:
             assert np.all(trunc) and not np.any(term)       # the time limit: truncated
+    v.close()
+
+
+def test_vector_env_reset_takes_one_seed_per_copy_one_int_or_none():
+    """seed=[s0, s1, s2] seeds copy i with s_i (the single gym env reset with s_i), seed=s with s + i,
+    seed=None reseeds nothing; a bad seed is refused naming it, before any copy is reset."""
+    from urvm_mj.env.gym import make_vec
+    kw = {"pilot": "random", "random_current": 0.5}
+    v = make_vec("station_keeping", 3, task_kwargs=kw)
+    obs, info = v.reset(seed=[4, 9, 2])
+    assert info == {}
+    for i, s in enumerate((4, 9, 2)):
+        ref = make("station_keeping", task_kwargs=kw).reset(seed=s)[0]
+        assert all(np.array_equal(obs[k][i], ref[k]) for k in obs)
+    listed = v.reset(seed=[7, 8, 9])[0]
+    counted = v.reset(seed=7)[0]
+    assert all(np.array_equal(listed[k], counted[k]) for k in listed)
+    assert v.np_random_seed == 7
+    nothing = v.reset()[0]           # None: the copies' random states go on (a new episode)
+    assert not np.array_equal(nothing["pilot_torque"], counted["pilot_torque"])
+    for bad in ([1, 2], [1, 2, -3], "1", 2.0):
+        with pytest.raises(ValueError, match="BatchEnv: reset seeds"):
+            v.reset(seed=bad)
+    with pytest.raises(ValueError, match="options are not supported"):
+        v.reset(seed=1, options={"reset_mask": np.ones(3, dtype=bool)})
+    v.close()
+
+
+def test_vector_env_copies_and_pickles_before_and_after_stepping_and_steps_on_identically():
+    from urvm_mj.env.gym import make_vec
+    v = make_vec("station_keeping", 2, task_kwargs={"random_current": 0.3}, threads=2)
+    v.reset(seed=3)
+    v.action_space.seed(1)
+    actions = [v.action_space.sample() for _ in range(8)]
+    for stepped in (0, 3):
+        for a in actions[:stepped]:
+            v.step(a)
+        twins = [copy.deepcopy(v), pickle.loads(pickle.dumps(v))]
+        ref = [v.step(a) for a in actions[stepped:]]
+        for w in twins:
+            assert w.batch is not v.batch
+            got = [w.step(a) for a in actions[stepped:]]
+            for r, g in zip(ref, got):
+                assert all(np.array_equal(r[0][k], g[0][k]) for k in r[0])
+                assert all(np.array_equal(x, y) for x, y in zip(r[1:4], g[1:4]))
+            w.close()
+        v.reset(seed=3)
+    v.close()
+
+
+def test_vector_env_refuses_a_second_thread_naming_itself():
+    from urvm_mj.env.gym import make_vec
+    from urvm_mj.plant.threads import ConcurrentUse, held_by_another_thread
+    v = make_vec("station_keeping", 2)
+    v.reset(seed=0)
+    with held_by_another_thread(v._guard):
+        with pytest.raises(ConcurrentUse, match=r"^make_vec env \(URVMVectorEnv\): called from thread"):
+            v.step(np.zeros((2, 4)))
+        with pytest.raises(ConcurrentUse, match=r"^make_vec env"):
+            v.reset(seed=1)
+    v.step(np.zeros((2, 4)))
     v.close()

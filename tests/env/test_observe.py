@@ -27,11 +27,17 @@ def _set_episode(task, eta0, quat0):
     task._ref = np.concatenate((task._eta0, task._quat0))
 
 
-def _compare(task, physics, tau):
-    """Asserts the compiled row against the formulas; returns whether any angle differed."""
+def _rows(task, physics, tau):
+    """(compiled observation, its reward, reference observation, its reward) at the physics' state."""
     ob = observe.observer(physics, T.OBSERVE_PARAMS)
     got, reward = observe.split(ob.row(task._ref, tau), ob.keys)
     ref, ref_reward = _reference(task, physics, tau)
+    return got, reward, ref, ref_reward
+
+
+def _check(task, got, reward, ref, ref_reward):
+    """Asserts a compiled row against the formulas' row: the arithmetic entries bit for bit, the angles
+    and what carries them within the bounds below."""
     assert list(got) == list(ref)
     for k in EXACT:
         assert got[k].tobytes() == np.asarray(ref[k], dtype=float).tobytes(), k
@@ -42,7 +48,11 @@ def _compare(task, physics, tau):
     assert np.all(np.abs(got["pose_error"][:3] - ref["pose_error"][:3]) <= 16 * EPS * (dist + 1.0))
     assert np.all(np.abs(got["pose_error"][3:] - ref["pose_error"][3:]) <= 16 * EPS)
     assert abs(reward - ref_reward) <= 4 * EPS
-    return not (np.array_equal(got["euler"], ref["euler"]) and reward == ref_reward)
+
+
+def _compare(task, physics, tau):
+    """Asserts the compiled row against the formulas at the physics' state."""
+    _check(task, *_rows(task, physics, tau))
 
 
 def _random_state(p, rng, i):
@@ -64,13 +74,64 @@ def test_compiled_row_is_the_reference_formulas_at_random_states():
     e = env.load("station_keeping", task_kwargs={"random": 0})
     e.reset()
     rng = np.random.default_rng(3)
-    differed = 0
     for i in range(3000):
         _random_state(e.physics.plant, rng, i)
         q0 = rng.normal(size=4)
         _set_episode(e.task, np.r_[rng.normal(size=3), rng.uniform(-3, 3, size=3)], q0 / np.linalg.norm(q0))
-        differed += _compare(e.task, e.physics, rng.normal(size=3))
-    assert differed > 0      # the bounds are exercised: libm and numpy do differ somewhere
+        _compare(e.task, e.physics, rng.normal(size=3))
+
+
+def _edge(ref, bound, up):
+    """The float farthest from ref within |x - ref| <= bound (up: above ref, else below), and the next
+    one beyond it: the last value the check accepts and the first it rejects."""
+    step = np.inf if up else -np.inf
+    x = ref + (bound if up else -bound)
+    while abs(x - ref) > bound:
+        x = np.nextafter(x, ref)
+    while abs(np.nextafter(x, step) - ref) <= bound:
+        x = np.nextafter(x, step)
+    return x, np.nextafter(x, step)
+
+
+def test_the_check_accepts_a_row_just_within_each_bound_and_rejects_one_just_beyond():
+    """The bounds of the random-state test bite on every machine: whatever libm and numpy give there
+    (equal on a CPU where numpy's kernels are libm's), a compiled row moved to the last float within a
+    bound passes and one float further fails, for every bounded entry and each direction; one ulp off
+    an exact entry fails."""
+    require_native()
+    e = env.load("station_keeping", task_kwargs={"random": 0})
+    e.reset()
+    rng = np.random.default_rng(8)
+    _random_state(e.physics.plant, rng, 3)
+    _set_episode(e.task, np.r_[rng.normal(size=3), 0.5, -0.4, 2.0], [1.0, 0.0, 0.0, 0.0])
+    task, tau = e.task, rng.normal(size=3)
+    got, reward, ref, ref_reward = _rows(task, e.physics, tau)
+    _check(task, got, reward, ref, ref_reward)
+    dist = np.linalg.norm(got["position"] - task._eta0[:3])
+    bounds = {("euler", i): 4 * EPS * max(abs(ref["euler"][i]), 1.0) for i in range(3)}
+    bounds.update({("pose_error", i): 16 * EPS * (dist + 1.0) for i in range(3)})
+    bounds.update({("pose_error", i): 16 * EPS for i in range(3, 6)})
+    for (key, i), bound in bounds.items():
+        for up in (True, False):
+            within, beyond = _edge(float(ref[key][i]), bound, up)
+            for value, ok in ((within, True), (beyond, False)):
+                moved = {k: np.array(v, dtype=float) for k, v in ref.items()}
+                moved[key][i] = value
+                if ok:
+                    _check(task, moved, ref_reward, ref, ref_reward)
+                else:
+                    with pytest.raises(AssertionError):
+                        _check(task, moved, ref_reward, ref, ref_reward)
+    for up in (True, False):
+        within, beyond = _edge(ref_reward, 4 * EPS, up)
+        _check(task, ref, within, ref, ref_reward)
+        with pytest.raises(AssertionError):
+            _check(task, ref, beyond, ref, ref_reward)
+    for k in EXACT:
+        moved = {key: np.array(v, dtype=float) for key, v in ref.items()}
+        moved[k][0] = np.nextafter(moved[k][0], np.inf)
+        with pytest.raises(AssertionError, match=k):
+            _check(task, moved, ref_reward, ref, ref_reward)
 
 
 def test_wrapped_angle_errors_at_the_edges_are_numpys_mod():

@@ -8,7 +8,9 @@ from native_build import require_native
 
 import urvm_mj
 from urvm_mj import env
+from urvm_mj.env.physics import URVMPhysics
 from urvm_mj.hydro import Constant
+from urvm_mj.plant.threads import ConcurrentUse, held_by_another_thread
 from urvm_mj.scenarios import SinusoidTorque
 
 N_STEPS = 8   # control steps of 10 ms
@@ -123,3 +125,26 @@ def test_reset_restores_reference_state():
     fresh = urvm_mj.Plant()
     assert np.array_equal(_plant_vector(ph.plant), _plant_vector(fresh))
     # ph.copy() used to be refused; it now gives an independent copy (tests/env/test_env_inputs.py)
+
+
+@pytest.mark.parametrize("compiled", [False, True])
+def test_an_env_physics_refuses_to_step_a_plant_another_thread_is_using(compiled):
+    """The env's physics steps its Plant (the compiled loop or Plant.step): while another thread is
+    inside a call on that Plant, step and forward raise ConcurrentUse naming it; nothing moves."""
+    if compiled:
+        require_native()
+    ph = URVMPhysics(urvm_mj.Plant(), loop="native" if compiled else "python")
+    if compiled:
+        ph.set_compiled_inputs([0.2, 0.0, 0.1], voltage=[5.0, 4.0, 0.0, 1.0])
+    else:
+        ph.set_inputs(tau=[0.2, 0.0, 0.1], voltage=[5.0, 4.0, 0.0, 1.0])
+    ph.step(5)
+    before = _plant_vector(ph.plant)
+    with held_by_another_thread(ph.plant.guard):
+        with pytest.raises(ConcurrentUse, match=r"^Plant: called from thread"):
+            ph.step(5)
+        with pytest.raises(ConcurrentUse, match=r"^Plant: called from thread"):
+            ph.forward()
+    assert np.array_equal(_plant_vector(ph.plant), before)
+    ph.step(5)
+    assert ph.plant.time == pytest.approx(0.01)

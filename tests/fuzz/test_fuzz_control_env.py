@@ -4,6 +4,7 @@ Contract in fuzz_helpers.py: finite voltages / observations / rewards, or ValueE
 naming the argument (``action`` for env actions), nothing on stderr, no warning.
 """
 import math
+import warnings
 
 import numpy as np
 import pytest
@@ -14,6 +15,7 @@ from hypothesis import strategies as st
 from urvm_mj import Plant, env
 from urvm_mj.control import Measurement, StationKeeper, ThrustUnreachable
 from urvm_mj.model import URVM
+from urvm_mj.plant import MJCFOptionOverridden
 
 pytestmark = pytest.mark.fuzz
 
@@ -154,7 +156,9 @@ def test_env_options(kind, data, capfd):
     kwargs["environment_kwargs" if kind == "environment" else "task_kwargs"][option] = x
     with Quiet(capfd):
         try:
-            e = env.load("station_keeping", **kwargs)
+            with warnings.catch_warnings():   # integrator="euler" over urvm.xml's RK4 is said
+                warnings.simplefilter("ignore", MJCFOptionOverridden)
+                e = env.load("station_keeping", **kwargs)
             ts = e.reset()
             steps = 0
             while not ts.last() and steps < 12:

@@ -4,6 +4,7 @@ The contract (finite results or a documented exception naming the field; no stde
 no crash, no hang) is in fuzz_helpers.py.
 """
 import math
+import warnings
 
 import numpy as np
 import pytest
@@ -23,6 +24,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from urvm_mj import Plant, SimulationDiverged
+from urvm_mj.plant import MJCFOptionOverridden
 from urvm_mj.state import euler_to_rotation
 
 pytestmark = pytest.mark.fuzz
@@ -68,23 +70,27 @@ def test_construction_options(option, data, fixed_base, flags, capfd):
     opts = dict(backend=data.draw(st.sampled_from(BACKENDS)), integrator="rk4", timestep=0.001)
     fuzzed = {"backend": backends, "integrator": integrators, "timestep": timesteps}[option]
     opts[option] = x = data.draw(fuzzed, label=option)
-    valid = {"backend": BACKENDS + (None,), "integrator": ("rk4", "euler", "implicitfast")}
+    # None: the MJCF's <option> value (urvm.xml writes RK4, 1 ms)
+    valid = {"backend": BACKENDS + (None,), "integrator": ("rk4", "euler", "implicitfast", None)}
     with Quiet(capfd):
         try:
-            p = Plant(fixed_base=fixed_base, **opts, **flags)
+            with warnings.catch_warnings():   # another value than urvm.xml's is said (MJCFOptionOverridden)
+                warnings.simplefilter("ignore", MJCFOptionOverridden)
+                p = Plant(fixed_base=fixed_base, **opts, **flags)
         except (ValueError, TypeError) as e:
             if option == "timestep":
-                # strings, None, lists, bytes are refused too: the documented type is seconds (a number)
-                assert not (isinstance(x, float) and 0 < x < 1), f"timestep={x!r} refused: {e}"
+                # strings, lists, bytes are refused too: the documented type is seconds (a number)
+                assert not (x is None or isinstance(x, float) and 0 < x < 1), f"timestep={x!r} refused: {e}"
             else:
                 assert x not in valid[option], f"{option}={x!r} refused: {e}"
             assert_names(e, option)
             return
         if option == "timestep":
-            assert isinstance(x, float) and p.timestep == x, f"timestep={x!r} accepted"
+            assert (x is None and p.timestep == 0.001) or (isinstance(x, float) and p.timestep == x), \
+                f"timestep={x!r} accepted"
         else:
             assert x in valid[option], f"{option}={x!r} accepted"
-        assert p.fixed_base == fixed_base and p.integrator == opts["integrator"]
+        assert p.fixed_base == fixed_base and p.integrator == (opts["integrator"] or "rk4")
         s = p.step(voltage=[3.0] * p.n_thrusters, tau=[0.1] * p.n_joints, n=STEPS[p.backend])
         finite(state_vector(s))
 

@@ -3,6 +3,7 @@ import numpy as np
 import pytest
 
 from urvm_mj.hydro import box_drag, cylinder_drag
+from urvm_mj.hydro.drag import cylinder_moments
 
 RHO = 998.0
 SIZE = np.array([0.596, 0.444, 0.154])
@@ -85,3 +86,113 @@ def test_cylinder_drag_exact_for_rotation_about_an_axis_point():
 def test_axial_flow_makes_no_drag():
     f = cylinder_drag(np.array([0.7, 0, 0, 0, 0, 0]), np.zeros(3), np.array([1.0, 0, 0]), 0.1, 0.03, 1.1, RHO)
     np.testing.assert_array_equal(f, 0.0)
+
+
+def _split_gauss_legendre(nu, c, e, h, r, C, points=16):
+    """The previous law, kept as an independent check: ``points``-point Gauss-Legendre on two pieces
+    split at the point of least normal speed (at the middle when it lies outside)."""
+    x, w = np.polynomial.legendre.leggauss(points)
+    a = nu[:3] + np.cross(nu[3:], c)
+    b = np.cross(nu[3:], e)
+    alpha, beta = a - (a @ e) * e, b - (b @ e) * e
+    bb = beta @ beta
+    ls = -(alpha @ beta) / bb if bb > 0 else 0.0
+    ls = ls if -h < ls < h else 0.0
+    force, first = np.zeros(3), np.zeros(3)
+    for lo, hi in ((-h, ls), (ls, h)):
+        half = 0.5 * (hi - lo)
+        l = lo + half + half * x
+        vn = alpha[None, :] + l[:, None] * beta[None, :]
+        dF = -0.5 * RHO * C * 2 * r * np.linalg.norm(vn, axis=1)[:, None] * vn * (half * w)[:, None]
+        force += dF.sum(0)
+        first += l @ dF
+    return np.concatenate((force, np.cross(c, force) + np.cross(e, first)))
+
+
+def test_cylinder_drag_equals_the_split_gauss_legendre_quadrature(rng):
+    """Against the 16-point split quadrature the law used before the closed form (its own error is
+    below 1e-11 at such states; it grows to ~1e-7 when rotation and translation differ by 1e4)."""
+    worst = 0.0
+    for _ in range(300):
+        nu = rng.normal(0, 1, 6)
+        e = rng.normal(size=3)
+        e /= np.linalg.norm(e)
+        c = rng.normal(0, 0.3, 3)
+        f = cylinder_drag(nu, c, e, 0.149, 0.0327, 1.1, RHO)
+        ref = _split_gauss_legendre(nu, c, e, 0.149, 0.0327, 1.1)
+        worst = max(worst, np.linalg.norm(f - ref) / np.linalg.norm(ref))
+    assert worst < 1e-10
+
+
+def _graded_moments(bb, lmin, d2, h):
+    """S_p = int l^p sqrt(bb (l - l*)^2 + d2) dl in long double by 40-point Gauss-Legendre on pieces
+    split at l* and graded geometrically away from it (1, 4, 16, ... times the branch points'
+    distance sqrt(d2/bb)): independent of the closed form and of the library's quadrature."""
+    L = np.longdouble
+    x, w = (v.astype(L) for v in np.polynomial.legendre.leggauss(40))
+    dist = np.sqrt(d2 / bb) if bb > 0 else 2 * h
+    cuts = {-h, h}
+    for sign in (-1, 1):
+        step = max(dist, 1e-300)
+        while step < 4 * h:
+            cuts.add(lmin + sign * step)
+            step *= 4
+    cuts.add(lmin)
+    cuts = sorted(v for v in cuts if -h <= v <= h)
+    out = np.zeros(3, dtype=L)
+    for lo, hi in zip(cuts[:-1], cuts[1:]):
+        half, mid = (L(hi) - L(lo)) / 2, (L(hi) + L(lo)) / 2
+        l = mid + half * x
+        t = l - L(lmin)
+        dn = np.sqrt(L(bb) * t * t + L(d2)) * w * half
+        out += [dn.sum(), (l * dn).sum(), (l * l * dn).sum()]
+    return out
+
+
+@pytest.mark.parametrize("where", ["on the link", "near the link", "far from the link"])
+def test_cylinder_moments_match_a_graded_extended_precision_quadrature(rng, where):
+    """Each method of cylinder_moments (the closed form where the integrand's branch points are near
+    the link, 16/8/4/2-point Gauss-Legendre farther away) to ~1e-14 of S_0 (S_1, S_2 scaled by h, h^2),
+    including points of least speed within 1e-9 h of the axis line (a kink in |v_n|)."""
+    h = 0.149
+    span = {"on the link": (0.0, 1.0), "near the link": (1.0, 12.0), "far from the link": (12.0, 1e6)}[where]
+    worst = 0.0
+    for _ in range(400):
+        beta = rng.normal(size=3) * 10 ** rng.uniform(-4, 2)
+        u = rng.normal(size=3)
+        u -= (u @ beta) / (beta @ beta) * beta
+        u /= np.linalg.norm(u)
+        ls = rng.choice([-1, 1]) * h * rng.uniform(*span)
+        dist = h * (10 ** rng.uniform(-9, 0) if where == "on the link" else rng.uniform(*span))
+        alpha = -ls * beta + u * dist * np.linalg.norm(beta)
+        s = cylinder_moments(alpha, beta, h)
+        bb = beta @ beta
+        lmin = -(alpha @ beta) / bb
+        perp = alpha + lmin * beta
+        ref = _graded_moments(bb, lmin, perp @ perp, h)
+        err = [abs(s[p] - ref[p]) / (abs(ref[0]) * h ** p) for p in range(3)]
+        worst = max(worst, float(max(err)))
+    assert worst < 5e-14
+
+
+def test_cylinder_drag_is_exact_for_pure_translation():
+    """beta = 0: |v_n| is constant along the link, int l dF = 0 on the symmetric span."""
+    h, r, C = 0.149, 0.0327, 1.1
+    e = np.array([0.0, 0.6, 0.8])
+    nu = np.array([0.3, -0.4, 0.3, 0, 0, 0])
+    vn = nu[:3] - (nu[:3] @ e) * e
+    f = cylinder_drag(nu, np.zeros(3), e, h, r, C, RHO)
+    np.testing.assert_allclose(f[:3], -0.5 * RHO * C * 2 * r * 2 * h * np.linalg.norm(vn) * vn, rtol=1e-14)
+    np.testing.assert_allclose(f[3:], 0.0, atol=1e-15 * np.linalg.norm(f[:3]))
+
+
+def test_cylinder_drag_stays_finite_wherever_the_strip_force_is_representable():
+    """|v_n| v_n is of order |nu|^2: up to |nu| ~ 1e150 the wrench is finite (the closed form divides
+    by |beta|^2 before it multiplies, so no intermediate |v|^3 overflows) and scales as |nu|^2."""
+    center, axis = np.array([0.149, 0.0, 0.0]), np.array([1.0, 0.0, 0.0])
+    nu = np.array([0.3, -0.2, 0.1, 0.4, -0.7, 1.0])
+    base = cylinder_drag(nu, center, axis, 0.149, 0.0327, 1.0, 998.0)
+    for scale in (1e50, 1e100, 1e150):
+        w = cylinder_drag(scale * nu, center, axis, 0.149, 0.0327, 1.0, 998.0)
+        assert np.all(np.isfinite(w)), scale
+        np.testing.assert_allclose(w / scale**2, base, rtol=1e-12, atol=0)

@@ -81,7 +81,10 @@ def test_open_loop_cases_are_the_python_loop(case):
         p = Plant(fixed_base=case == "fixed", thrusters=False)
         runs[backend] = closed_loop(p, 0.5, THESIS_TORQUES, backend=backend)
     for key in runs["python"]:     # no controller: no Measurement, the same steps
-        assert np.array_equal(runs["native"][key], runs["python"][key]), key
+        if key == "coupling_wrench":   # the compiled series' second formulation (tests/loop/test_series.py)
+            assert rel(runs["native"][key], runs["python"][key]) <= 1e-12, key
+        else:
+            assert np.array_equal(runs["native"][key], runs["python"][key]), key
 
 
 def test_state_series_are_the_full_series_without_the_evaluation():
@@ -165,6 +168,8 @@ def test_bad_input_is_refused_by_name():
         closed_loop(Plant(), 0.1, None, series="all")
     with pytest.raises(ValueError, match="duration"):
         closed_loop(Plant(), 0.0, None)
+    with pytest.raises(ValueError, match=r"duration = 1e\+300 s is more than 2\*\*62 plant steps"):
+        closed_loop(Plant(), 1e300, None)
     with pytest.raises(ValueError, match="python.*backend"):
         closed_loop(Plant(backend="python"), 0.1, None, backend="native")
     with pytest.raises(ValueError, match="not both"):
@@ -202,3 +207,28 @@ def test_a_non_finite_state_is_refused_as_the_python_loop_refuses_it():
             closed_loop(plant, 0.1, THESIS_TORQUES, keeper=StationKeeper(desc()), backend=backend)
         errors[backend] = str(e.value)
     assert errors["native"] == errors["python"] and "qd is not finite" in errors["native"]
+
+
+@pytest.mark.parametrize("value, words", [
+    (0, "record_every must be >= 1, got 0"),
+    (-1, "record_every must be >= 1, got -1"),
+    (2.5, "record_every must be a whole number >= 1, got float 2.5"),
+    (True, "record_every must be a whole number >= 1, got bool True"),
+    ("10", "record_every must be a whole number >= 1, got str '10'"),
+    (None, "record_every must be a whole number >= 1, got NoneType None"),
+])
+def test_record_every_is_refused_before_running_in_the_same_words_on_both_backends(value, words):
+    for backend in ("native", "python"):
+        plant = Plant()
+        for series in ("state", None):
+            with pytest.raises(ValueError) as e:
+                closed_loop(plant, 0.05, None, keeper=StationKeeper(desc()), record_every=value,
+                            series=series, backend=backend)
+            assert str(e.value) == words, backend
+        assert plant.time == 0.0, f"{backend}: the plant was stepped before the refusal"
+
+
+def test_a_valid_record_every_samples_every_that_many_steps_on_both_backends():
+    for backend in ("native", "python"):
+        s = closed_loop(Plant(), 0.05, None, record_every=7, series="state", backend=backend)
+        assert s["t"] == pytest.approx([0.0, 0.007, 0.014, 0.021, 0.028, 0.035, 0.042, 0.049, 0.05])

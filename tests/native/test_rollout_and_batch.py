@@ -1,11 +1,16 @@
 """mujoco.rollout over the plugin: thread-count independence and agreement with Plant.step."""
+import signal
+import subprocess
+import sys
+import time
+
 import mujoco
 import numpy as np
 import pytest
 from mujoco import rollout
 from native_helpers import requires_native
 
-from urvm_mj import Plant
+from urvm_mj import Plant, batch
 from urvm_mj.batch import initial_states, run_batch, with_annotation
 from urvm_mj.hydro import Constant, Pulse, Step
 
@@ -166,3 +171,93 @@ def test_low_batch_eta_nu_are_bit_identical_to_the_plant_stepped_alone(integrato
                 np.testing.assert_array_equal(res.omega[k, j], s.omega)
                 np.testing.assert_array_equal(res.qd[k, j], s.qd)
                 assert res.t[k, j] == s.t
+
+
+def _direct_rollout(p, init, control, n_steps, n_threads):
+    """One mujoco.rollout call, as run_batch made it before it ran long batches in pieces."""
+    raw, _ = rollout.rollout(p.model, [mujoco.MjData(p.model) for _ in range(n_threads)], init, control,
+                             control_spec=batch.CONTROL_SPEC, nstep=n_steps)
+    return raw
+
+
+def test_a_batch_run_in_pieces_is_bit_identical_to_one_rollout():
+    p = Plant(integrator="rk4")
+    n = 300
+    init = initial_states([p], currents=CURRENTS, wrenches=[None, [0, 0, 5, 0, 0, 1], None, None])
+    control = np.zeros((len(CURRENTS), n, p.model.nu + p.model.nv))      # a voltage ramp per step
+    control[:, :, p.thruster_actuator_ids] = np.linspace(-6, 6, n)[None, :, None] * [1, 1, 0.5, -0.5]
+    control[:, :, p.model.nu + p.dof_adr] = [0.5, -0.2, 0.1]
+    one = _direct_rollout(p, init, control, n, 2)
+    assert np.all(np.isfinite(one)) and len({one[k, -1].tobytes() for k in range(len(CURRENTS))}) == 4
+    for steps in (1, 7, 64, 299):
+        pieces = batch._rollout(p.model, [mujoco.MjData(p.model) for _ in range(2)], init, control, n, steps)
+        assert np.array_equal(pieces, one), steps
+    # run_batch itself (it picks its pieces from the step time): the same bits, a constant input too
+    ramp = control[:, :, p.thruster_actuator_ids]
+    res = run_batch(p, n, currents=CURRENTS, wrenches=[None, [0, 0, 5, 0, 0, 1], None, None],
+                    voltage=ramp, tau=[0.5, -0.2, 0.1], n_threads=2)
+    assert np.array_equal(res.raw, one)
+
+
+def test_batches_of_models_with_constraints_run_as_one_rollout():
+    # the solver's warmstart, which a state row does not carry, matters only when constraints are active
+    box = mujoco.MjModel.from_xml_string(
+        '<mujoco><worldbody><geom type="plane" size="5 5 .1"/><body pos="0 0 .3"><freejoint/>'
+        '<geom type="box" size=".1 .1 .1"/></body></worldbody></mujoco>')
+    assert not batch._constraint_free(box)
+    assert batch._constraint_free(Plant().model)
+
+
+def test_run_batch_never_starts_more_threads_than_cases(monkeypatch):
+    seen = []
+    real = batch._rollout
+
+    def spy(models, datas, *a):
+        seen.append(len(datas))
+        return real(models, datas, *a)
+
+    monkeypatch.setattr(batch, "_rollout", spy)
+    p = Plant()
+    run_batch(p, 5, n_threads=1000)
+    run_batch(p, 5, currents=CURRENTS[:3], n_threads=1000)
+    run_batch(p, 5, currents=CURRENTS[:3], n_threads=2)
+    assert seen == [1, 3, 2]
+
+
+@pytest.mark.parametrize("n_threads", [True, 2.0, "2", -3, 0])
+def test_run_batch_refuses_a_bad_thread_count(n_threads):
+    with pytest.raises(ValueError, match=r"run_batch: n_threads must be"):
+        run_batch(Plant(), 5, n_threads=n_threads)
+
+
+LONG_BATCH = """
+import signal
+import sys
+signal.signal(signal.SIGINT, signal.default_int_handler)   # even if this runs in a background job
+from urvm_mj import Plant
+from urvm_mj.batch import run_batch
+plant = Plant()
+print("running", flush=True)
+try:
+    run_batch(plant, 2_000_000, voltage=[5, 5, 0, 0], n_threads=1)   # ~1 min on one core
+except KeyboardInterrupt:
+    print("interrupted", flush=True)
+    sys.exit(0)
+print("finished", flush=True)
+sys.exit(1)
+"""
+
+
+def test_ctrl_c_stops_a_long_batch_long_before_it_would_end():
+    proc = subprocess.Popen([sys.executable, "-c", LONG_BATCH], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    try:
+        assert proc.stdout.readline().strip() == "running", proc.stderr.read()
+        time.sleep(1.0)               # inside the rollouts by now (the set-up takes milliseconds)
+        proc.send_signal(signal.SIGINT)
+        out, err = proc.communicate(timeout=20)    # a single rollout of the batch would take ~50 s or more
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == 0 and out.strip() == "interrupted", (out, err)

@@ -115,8 +115,8 @@ def test_static_equilibrium_matches_the_resting_vehicle(baseline):
     """Issue 13: arm stowed, vehicle at rest: the model's equilibrium within 1 deg of the measured
     resting roll and pitch (IMU, whole record)."""
     folder = DATA / "trials"
-    imu = pr._read_csv(folder, f"{baseline}_imu", ["time_secs", "w_ori", "x_ori", "y_ori", "z_ori"])
-    js = pr._read_csv(folder, f"{baseline}_joint_states",
+    imu = pr.read_csv(folder, f"{baseline}_imu", ["time_secs", "w_ori", "x_ori", "y_ori", "z_ori"])
+    js = pr.read_csv(folder, f"{baseline}_joint_states",
                       ["time_secs"] + [f"axis_{a}_pos" for a in pr.JOINT_AXES])
     quat = np.column_stack([imu[k] for k in ("w_ori", "x_ori", "y_ori", "z_ori")])
     measured = pr.rpy(pr.z_down(pr.quat_to_matrix(quat))).mean(axis=0)

@@ -254,7 +254,8 @@ def test_low_set_state_refuses_a_string_time_and_a_dict():
     assert p.time == 1.0
 
 
-@pytest.mark.parametrize("timestep", ["0.001", None, [0.001], -1e-3, 0.0, float("inf"), True])
+# None is not here: it means "the MJCF's <option timestep>" (tests/plant/test_mjcf_options.py)
+@pytest.mark.parametrize("timestep", ["0.001", [0.001], -1e-3, 0.0, float("inf"), True])
 def test_low_timestep_must_be_a_positive_number(timestep):
     with pytest.raises(ValueError, match=r"timestep \(s\) must be"):
         Plant(timestep=timestep)

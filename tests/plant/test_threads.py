@@ -5,6 +5,7 @@ MuJoCo's passive/actuator callbacks are process-global; the Python layer's are r
 Plant, a ``mujoco.rollout`` or a compilation in another, and every trajectory equals its serial run
 bit for bit. The crash of D2 killed the interpreter, so those runs happen in subprocesses.
 """
+import copy
 import os
 import subprocess
 import sys
@@ -20,6 +21,7 @@ from native_build import require_native
 from urvm_mj import Plant
 from urvm_mj.hydro import Step
 from urvm_mj.plant import dispatch
+from urvm_mj.plant.threads import ConcurrentUse, held_by_another_thread
 
 
 @pytest.fixture(autouse=True)
@@ -184,10 +186,14 @@ def test_python_fallback_without_the_native_library():
     correct and quiet."""
     out = _run_script("""
         import threading
+        import warnings
         import numpy as np
         from urvm_mj import Plant
         from urvm_mj.plant import dispatch, backends
+        from urvm_mj.plant.options import MJCFOptionOverridden
         assert not backends.native_available()[0] and not dispatch.c_dispatch()
+        # Euler (fast) over urvm.xml's RK4 is said with a warning; the quiet asked for here is the threads'
+        warnings.simplefilter("ignore", MJCFOptionOverridden)
 
         def traj(k):
             p = Plant(integrator="euler")
@@ -287,3 +293,45 @@ def test_freed_python_plants_leave_the_dispatcher(native):
     del plants
     gc.collect()
     assert not any(dispatcher.registered(a) for a in addresses)
+
+
+def test_one_plant_used_by_a_second_thread_at_the_same_time_is_refused_naming_it():
+    """While one thread is inside a call on a Plant, every call of another thread that touches its
+    MuJoCo state (step, forward, set_state, reset, copy) raises ConcurrentUse naming the Plant and
+    changes nothing; once the first thread is done, the second may use it."""
+    calls = (lambda p: p.step(n=3), Plant.forward, lambda p: p.set_state(q=[0.1, 0, 0]), Plant.reset,
+             copy.deepcopy, Plant.accelerations)
+    for backend in ("python",) + (("native",) if dispatch.c_dispatch() else ()):
+        p = Plant(backend=backend)
+        before = p.state.as_vector()
+        with held_by_another_thread(p.guard):
+            for call in calls:
+                with pytest.raises(ConcurrentUse, match=r"^Plant: called from thread .* while thread "
+                                                        r"'holder' is inside a call on the same Plant"):
+                    call(p)
+        assert np.array_equal(p.state.as_vector(), before)
+        p.step(n=3)          # handed over: fine
+
+
+def test_one_native_plant_stepped_by_two_threads_is_an_error_not_a_crash(native):
+    """The race itself (it killed the process with SIGSEGV before): every thread either finishes or
+    gets ConcurrentUse; the process lives and says nothing else."""
+    out = _run_script("""
+        import threading
+        from urvm_mj import Plant
+        from urvm_mj.plant.threads import ConcurrentUse
+        p = Plant(backend="native")
+        got = []
+        def work():
+            try:
+                for _ in range(300):
+                    p.step(voltage=[5, 5, 0, 0], n=20)
+                got.append("done")
+            except ConcurrentUse as e:
+                got.append("refused" if "the same Plant" in str(e) else repr(e))
+        ts = [threading.Thread(target=work) for _ in range(2)]
+        [t.start() for t in ts]; [t.join() for t in ts]
+        assert sorted(set(got)) <= ["done", "refused"] and len(got) == 2, got
+        print("ok")
+    """)
+    assert out.strip() == "ok"

@@ -1,9 +1,11 @@
 """The local engine: the same table whatever the workers and chunking; failures are rows."""
 import math
 
+import numpy as np
 import pytest
 from study_helpers import assert_same_table, cells, quick
 
+from urvm_mj.loop import Scenario
 from urvm_mj.studies import Grid, Space, Study, read_table, run_study
 from urvm_mj.studies.library import COMPARATIVE_METRICS, comparative_metrics, comparative_scenarios
 
@@ -72,3 +74,26 @@ def test_bad_options_are_refused_before_running(tmp_path):
     with pytest.raises(StudyError, match="--workers"):
         run_study("coupling", tmp_path, workers=0)
     assert not (tmp_path / "coupling").exists()
+
+
+def _odd_builders(params, seed, duration):
+    kind = params["kind"]
+    if kind == "list":
+        return [Scenario(duration=duration)]
+    if kind == "empty":
+        return {}
+    if kind == "not_a_scenario":
+        return {"run": {"duration": duration}}
+    return {"run": Scenario(duration=duration, initial={"eta": np.zeros(6)})}     # unhashable: not cached
+
+
+def test_whatever_a_scenarios_function_returns_is_a_row(tmp_path):
+    study = Study("odd", "odd builders", Space(Grid("kind", ("list", "empty", "not_a_scenario", "array"))),
+                  _odd_builders, lambda p, o: {"x": float(o["run"].series["t"][-1])}, ("x",), duration=0.02)
+    folder, summ = run_study(study, tmp_path, workers=2, progress=False)
+    rows = {r["kind"]: r for r in read_table(folder).to_pylist()}
+    assert summ["complete"] and summ["status"] == {"error": 3, "ok": 1}
+    assert "must return a non-empty dict {case: Scenario}, got list" in rows["list"]["message"]
+    assert "got dict {}" in rows["empty"]["message"]
+    assert "'run': dict" in rows["not_a_scenario"]["message"]
+    assert rows["array"]["x"] == pytest.approx(0.02)

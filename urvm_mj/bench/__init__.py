@@ -9,6 +9,7 @@ BENCHES = {
     "aba": "urvm_mj.bench.aba",
     "viz": "urvm_mj.bench.viz",
     "control": "urvm_mj.bench.control",
+    "replay": "urvm_mj.bench.replay",
 }
 
 

@@ -12,6 +12,11 @@ keeper at 1 kHz, no Python per step) and, for reference, a Python loop (``Measur
 native keeper + ``Plant.step`` per step).
 Batch (wall clock, best of at least 7 repeats alternating 1 and 2 threads): ``loop.run_many`` of K
 station-keeping scenarios (different currents) on 1 and 2 threads, building included.
+Experiments (steps/s, process CPU time, best of interleaved repeats with the plant alone): the whole
+of ``experiments.station_keeping(cases=("controlled",))`` and ``experiments.comparative`` (its three
+runs) as a user calls them -- building the plants and keepers, the loops, the full series
+(``loop.series``) and the metrics; no figures, no recording -- beside the plant alone
+(``Plant.step(n=...)``, RK4, constant inputs) and their ratio.
 """
 import time
 
@@ -19,6 +24,7 @@ import numpy as np
 
 from ..control import Measurement, SMCGains, StationKeeper
 from ..control import native as cn
+from ..experiments import comparative, station_keeping
 from ..experiments.options import profile
 from ..model import URVM
 from ..plant import Plant
@@ -39,6 +45,8 @@ def add_arguments(p):
     p.add_argument("--batch-seconds", type=number(float, minimum=0.01), default=5.0,
                    help="simulated seconds per batch scenario (default 5)")
     p.add_argument("--repeats", type=number(), default=5, help="best of N interleaved repeats (default 5)")
+    p.add_argument("--experiment-seconds", type=number(float, minimum=0.01), default=5.0,
+                   help="simulated seconds per run of the experiment rows (default 5)")
 
 
 def _desc():
@@ -119,6 +127,29 @@ def _batch(args):
             "two_over_one": best[1] / best[2]}
 
 
+def _experiments(args):
+    """End-to-end steps/s of station_keeping (controlled case) and comparative beside the plant alone."""
+    seconds = args.experiment_seconds
+    n = round(seconds / 0.001)
+    alone = Plant(integrator="rk4")
+    tau0, v0 = profile(THESIS_TORQUES)(0.0), np.zeros(alone.n_thrusters)
+    runs = {"plant": (lambda: alone.step(tau=tau0, voltage=v0, n=n), n),
+            "station_keeping": (lambda: station_keeping(duration=seconds, cases=("controlled",),
+                                                        progress=False), n),
+            "comparative": (lambda: comparative(duration=seconds, progress=False), 3 * n)}
+    station_keeping(duration=0.01, cases=("controlled",), progress=False)   # imports and first calls
+    best = dict.fromkeys(runs, np.inf)
+    for _ in range(args.repeats):
+        for key, (fn, steps) in runs.items():
+            t0 = time.process_time()
+            fn()
+            best[key] = min(best[key], (time.process_time() - t0) / steps)
+    plant = 1.0 / best["plant"]
+    return {name: {"seconds": seconds, "steps": runs[name][1], "plant_alone_steps_s": plant,
+                   "experiment_steps_s": 1.0 / best[name], "experiment_over_plant": 1.0 / best[name] / plant}
+            for name in ("station_keeping", "comparative")}
+
+
 def run(args):
     ok, why = cn.available()
     if not ok:
@@ -149,13 +180,14 @@ def run(args):
                                      "python_loop_over_plant": sps["python"] / sps["plant"]}
     ratio = lat["python"]["median_us"] / lat["native C"]["median_us"]
     report = {"latency": lat, "python_over_native_c_median": ratio, "closed_loop": loops,
-              "batch": _batch(args), "steps_per_repeat": args.steps, "loop_steps_per_repeat": args.loop_steps,
+              "batch": _batch(args), "experiments": _experiments(args),
+              "steps_per_repeat": args.steps, "loop_steps_per_repeat": args.loop_steps,
               "repeats": args.repeats,
               "targets": {"native_c_median_us": 3.0, "native_c_p99_us": 10.0, "loop_over_plant_rk4": 0.75,
                           "loop_over_plant_euler": 0.5, "loop_over_plant_newton_euler_rk4": 0.6,
-                          "batch_two_over_one": 1.8},
-              "clock": "latency: wall clock per update; closed loop: process CPU time, best of interleaved "
-                       "repeats; batch: wall clock, best of repeats"}
+                          "batch_two_over_one": 1.8, "experiment_over_plant": 0.6},
+              "clock": "latency: wall clock per update; closed loop and experiments: process CPU time, "
+                       "best of interleaved repeats; batch: wall clock, best of repeats"}
     env_rows = _env_rows(args)
     if env_rows is not None:
         report["env"] = env_rows
@@ -196,6 +228,15 @@ def table(report):
     lines.append(f"batch run_many ({b['scenarios']} x {b['seconds_each']:g} s): 1 thread "
                  f"{b['threads_1_steps_s']:.0f} steps/s, 2 threads {b['threads_2_steps_s']:.0f} steps/s, "
                  f"2/1 = {b['two_over_one']:.2f} (target >= {t['batch_two_over_one']:g})")
+    if "experiments" in report:
+        lines.append("")
+        lines.append(f"{'experiment (end to end)':<24s} {'plant st/s':>11s} {'exp st/s':>10s} "
+                     f"{'exp/plant':>10s}")
+        for k, r in report["experiments"].items():
+            lines.append(f"{k:<24s} {r['plant_alone_steps_s']:11.0f} {r['experiment_steps_s']:10.0f} "
+                         f"{r['experiment_over_plant']:10.2f}")
+        lines.append(f"target: exp/plant >= {t['experiment_over_plant']:g} (build, loop, full series, "
+                     f"metrics; no figures, no recording; {r['seconds']:g} s per run)")
     if "env" in report:
         from . import env
         lines.append("")

@@ -7,7 +7,10 @@ Rows per integrator, measured interleaved in one run (best of N repeats):
            the plugin's own cost against the same loop on the dry model
   x dry    ratio to mj_step on the dry model (same MJCF, no fluid, no thrusters, Python loop), same run;
            dry, native and engine alternate (best of max(repeats, 15)) so their ratios see the same load
-and the multi-threaded mujoco.rollout throughput of the native model (steps/s over all threads).
+and the multi-threaded mujoco.rollout throughput (steps/s over all threads) of the native model beside
+that of the dry model (same MJCF, integrator, timestep, controls and threads), the two alternating
+(best of repeats) so that their ratio sees the same load. ``ratios`` gathers the ratios the plugin is
+held to (``targets``): engine/dry and native/dry per integrator, full rollout/dry rollout.
 """
 import time
 
@@ -19,6 +22,7 @@ from ..plant import Plant, backends
 from . import number
 
 FAST_REPEATS = 15   # best of at least this many for the rows that take milliseconds
+TARGETS = {"engine_over_dry_at_most": 1.25, "rollout_over_dry_at_least": 0.9}
 
 
 def add_arguments(p):
@@ -87,8 +91,9 @@ def run(args):
                          "steps_per_s": 1 / t[name], "realtime_factor": dt / t[name],
                          "dry_us_per_step": 1e6 * t["dry"], "ratio_to_dry": t[name] / t["dry"]})
         if native_ok:
-            rollouts.append(_rollout(plants["native"].model, volt, args))
-    report = {"timestep_s": 0.001, "rows": rows, "rollout": rollouts}
+            rollouts.append(_rollouts(plants["native"].model, dry_model, volt, args))
+    report = {"timestep_s": 0.001, "rows": rows, "rollout": rollouts, "ratios": _ratios(rows, rollouts),
+              "targets": TARGETS}
     if not native_ok:
         report["native_unavailable"] = why
     if args.closed_loop > 0:
@@ -96,7 +101,9 @@ def run(args):
     return report
 
 
-def _rollout(m, volt, args):
+def _rollout_run(m, volt, args):
+    """A function running mujoco.rollout of ``args.batch`` copies of m's initial state for
+    max(1, args.steps // 4) steps on ``args.threads`` datas, and that step count."""
     if args.batch < 1 or args.threads < 1:    # mujoco.rollout crashes the process on zero cases
         raise ValueError(f"rollout needs --batch >= 1 and --threads >= 1, got {args.batch} and "
                          f"{args.threads}")
@@ -108,14 +115,51 @@ def _rollout(m, volt, args):
     ctrl = np.tile(volt, (args.batch, 1, 1))
     datas = [mujoco.MjData(m) for _ in range(args.threads)]
     nstep = max(1, args.steps // 4)
-    best = np.inf
-    for _ in range(args.repeats):
-        t0 = time.perf_counter()
+
+    def run():
         rollout.rollout(m, datas, init, ctrl, nstep=nstep)
-        best = min(best, time.perf_counter() - t0)
+    return run, nstep
+
+
+def _best_of(fns, repeats):
+    """Best wall time of each function over ``repeats`` rounds, the functions alternating."""
+    best = {k: np.inf for k in fns}
+    for _ in range(repeats):
+        for k, fn in fns.items():
+            t0 = time.perf_counter()
+            fn()
+            best[k] = min(best[k], time.perf_counter() - t0)
+    return best
+
+
+def _rollout(m, volt, args):
+    run, nstep = _rollout_run(m, volt, args)
+    best = _best_of({"m": run}, args.repeats)["m"]
     integ = "rk4" if m.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4 else "euler"
     return {"integrator": integ, "threads": args.threads, "cases": args.batch, "steps": nstep,
             "steps_per_s": args.batch * nstep / best}
+
+
+def _rollouts(m, dry, volt, args):
+    """The rollout row of m with the dry model's rollout beside it (same controls, alternating)."""
+    run, nstep = _rollout_run(m, volt, args)
+    run_dry, _ = _rollout_run(dry, volt, args)
+    best = _best_of({"full": run, "dry": run_dry}, args.repeats)
+    integ = "rk4" if m.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4 else "euler"
+    full, dry_rate = args.batch * nstep / best["full"], args.batch * nstep / best["dry"]
+    return {"integrator": integ, "threads": args.threads, "cases": args.batch, "steps": nstep,
+            "steps_per_s": full, "dry_steps_per_s": dry_rate, "full_over_dry": full / dry_rate}
+
+
+def _ratios(rows, rollouts):
+    """Per integrator: engine and native step time over the dry step, full over dry rollout steps/s."""
+    out = {}
+    for r in rows:
+        if r["backend"] in ("engine", "native"):
+            out.setdefault(r["integrator"], {})[f"{r['backend']}_over_dry"] = r["ratio_to_dry"]
+    for r in rollouts:
+        out.setdefault(r["integrator"], {})["rollout_over_dry"] = r["full_over_dry"]
+    return out
 
 
 def _closed_loop(seconds, native_ok):
@@ -148,7 +192,13 @@ def table(report):
                      f"{r['ratio_to_dry']:7.2f}")
     for r in report.get("rollout", []):
         lines.append(f"rollout {r['integrator']}: {r['cases']} cases x {r['steps']} steps on "
-                     f"{r['threads']} threads: {r['steps_per_s']:.0f} steps/s")
+                     f"{r['threads']} threads: {r['steps_per_s']:.0f} steps/s, "
+                     f"dry {r['dry_steps_per_s']:.0f} steps/s, full/dry {r['full_over_dry']:.2f}")
+    t = report.get("targets", TARGETS)
+    for integ, q in report.get("ratios", {}).items():
+        parts = [f"{k.replace('_over_dry', '')}/dry {v:.3f}" for k, v in q.items()]
+        lines.append(f"ratios {integ}: " + ", ".join(parts) + f"  (targets: engine/dry <= "
+                     f"{t['engine_over_dry_at_most']}, rollout/dry >= {t['rollout_over_dry_at_least']})")
     for r in report.get("closed_loop", []):
         lines.append(f"station keeping ({r['backend']}): {r['sim_s']:g} s simulated in {r['wall_s']:.1f} s "
                      f"wall, real-time factor {r['realtime_factor']:.2f}")

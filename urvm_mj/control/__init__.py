@@ -6,6 +6,7 @@ from . import allocation
 from .allocation import EvenSplit, PseudoInverse, allocator
 from .measurement import Measurement
 from .newton_euler import NewtonEulerPredictor
+from .payload import PayloadEstimate, PayloadEstimator
 from .smc import DOFS, AxisGains, SMCGains, dof_index, sliding_acceleration, sliding_mode
 from .station_keeper import ABAPredictor, StationKeeper, ThrusterDriver, pose_error_body, pose_errors_body
 from .thruster_control import ThrustController, ThrustUnreachable, thrust_inverse, zoh_feedback_gain
@@ -13,7 +14,7 @@ from .thruster_control import ThrustController, ThrustUnreachable, thrust_invers
 __all__ = ["allocation", "EvenSplit", "PseudoInverse", "allocator", "Measurement", "NewtonEulerPredictor",
            "DOFS", "dof_index", "AxisGains", "SMCGains", "sliding_acceleration", "sliding_mode",
            "ABAPredictor", "StationKeeper", "ThrusterDriver", "pose_error_body", "pose_errors_body",
-           "ThrustController",
+           "ThrustController", "PayloadEstimator", "PayloadEstimate",
            "ThrustUnreachable", "thrust_inverse", "zoh_feedback_gain"]
 
 # Appendix F / 7.4.2: centralized sliding-mode control of vehicle and joints, redundancy resolution

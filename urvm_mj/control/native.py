@@ -19,9 +19,11 @@ random thrusts and inflows), so only the same iteration reproduces the Python vo
 """
 import ctypes
 import inspect
+import math
 
 import numpy as np
 
+from .station_keeper import _refuse_absurd
 from .thruster_control import thrust_inverse
 
 ABI = 1
@@ -481,8 +483,23 @@ class NativeKeeper(OwnsHandle):
             self._held = st[13 + 3 * self.h:13 + 4 * self.h].copy()
 
     def raise_for(self, rc, m):
-        """Raise the Python path's exception for the controller's failure code ``rc`` at Measurement m."""
-        self._raise(rc, m)
+        """Raise what ``StationKeeper.__call__`` raises for the controller's failure code ``rc`` at
+        Measurement m (the compiled loop's failures: the keeper was called from C), its refusal of a
+        measurement beyond STATE_BOUND included."""
+        try:
+            self._raise(rc, m)
+        except ValueError as e:
+            _refuse_absurd(m, e)
+            raise
+
+    @staticmethod
+    def raise_for_voltages(volts, m):
+        """Raise what ``StationKeeper.__call__`` raises for non-finite voltages ``volts`` computed from
+        Measurement m; nothing for finite ones (the plant's own bound refuses those)."""
+        if all(map(math.isfinite, volts.tolist())):
+            return
+        _refuse_absurd(m, None)
+        raise ValueError(f"StationKeeper: non-finite voltages {volts.tolist()} at t = {m.t} s")
 
     def _raise(self, rc, m):
         """The Python path's exception for a failed compiled update (same type and message)."""

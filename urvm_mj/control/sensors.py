@@ -26,6 +26,7 @@ count, never on the other channels or on timing.
 """
 import ctypes
 import math
+import numbers
 from dataclasses import dataclass
 from typing import Optional
 
@@ -67,15 +68,45 @@ def normal(key, k):
     return math.sqrt(-2.0 * math.log(u1)) * math.cos(_TWO_PI * u2)
 
 
+def _floor(x):
+    """C's floor: an infinite x (a quotient that overflowed: a quantum tiny for the value, a sample
+    period tiny for the time) stays infinite, as in the C port, where ``math.floor`` would raise
+    OverflowError; a non-finite sample is then refused naming its Measurement field, on both loops."""
+    return math.floor(x) if math.isfinite(x) else x
+
+
 def _numbers(x, size, where, lo=None):
-    """``x`` (a number or ``size`` numbers) as a tuple of ``size`` finite floats >= lo."""
-    a = np.asarray(x, dtype=float) if not isinstance(x, str) else None
-    if a is None or a.ndim > 1 or (a.ndim == 1 and a.size != size):
+    """``x`` (a real number or ``size`` of them) as a tuple of ``size`` finite floats >= lo; anything
+    else (strings, complex, bools, objects, ints beyond float range) refused naming ``where``."""
+    a = None
+    if not isinstance(x, (str, bytes, dict)):
+        try:
+            a = np.asarray(x)
+        except (TypeError, ValueError, OverflowError):
+            pass
+    if a is None or a.dtype.kind not in "iuf" or a.ndim > 1 or (a.ndim == 1 and a.size != size):
         raise ValueError(f"{where}: need a number or {size} numbers, got {x!r}")
-    a = np.broadcast_to(a, (size,))
+    a = np.broadcast_to(a.astype(float), (size,))
     if not np.all(np.isfinite(a)) or (lo is not None and np.any(a < lo)):
         raise ValueError(f"{where}: need finite numbers{'' if lo is None else f' >= {lo:g}'}, got {x!r}")
     return tuple(float(v) for v in a)
+
+
+def _period(rate, where):
+    """The sample period 1 / rate (s) of a rate in Hz (0.0 for None: every update); refused naming
+    ``where`` unless the rate is a positive real number whose period is finite."""
+    if rate is None:
+        return 0.0
+    r = float("nan")
+    if not isinstance(rate, (bool, np.bool_)) and isinstance(rate, numbers.Real):
+        try:
+            r = float(rate)
+        except OverflowError:       # an int beyond float range
+            pass
+    if not (math.isfinite(r) and r > 0 and math.isfinite(1.0 / r)):
+        raise ValueError(f"{where}: need a positive sample rate in Hz (with a finite period 1 / rate) or "
+                         f"None, got {rate!r}")
+    return 1.0 / r
 
 
 @dataclass(frozen=True)
@@ -141,11 +172,7 @@ class Sensors:
             spec = Channel(**spec)
         elif not isinstance(spec, Channel):
             raise ValueError(f"{where}: need a Channel or a dict of its fields, got {spec!r}")
-        rate = spec.rate
-        if rate is not None:
-            if isinstance(rate, bool) or not isinstance(rate, (int, float, np.number)) \
-                    or not math.isfinite(rate) or rate <= 0:
-                raise ValueError(f"{where}.rate: need a positive sample rate in Hz or None, got {rate!r}")
+        period = _period(spec.rate, f"{where}.rate")
         lat = spec.latency
         if isinstance(lat, bool) or not isinstance(lat, (int, np.integer)) or not 0 <= lat <= MAX_LATENCY:
             raise ValueError(f"{where}.latency: need an integer count of control periods in "
@@ -153,7 +180,7 @@ class Sensors:
         c = {"sigma": _numbers(spec.sigma, size, f"{where}.sigma", lo=0.0),
              "bias": _numbers(spec.bias, size, f"{where}.bias"),
              "quantum": _numbers(spec.quantum, size, f"{where}.quantum", lo=0.0),
-             "period": 0.0 if rate is None else 1.0 / float(rate), "latency": int(lat)}
+             "period": period, "latency": int(lat)}
         c["perfect"] = (not any(c["sigma"]) and not any(c["bias"]) and not any(c["quantum"])
                         and c["period"] == 0.0 and c["latency"] == 0)
         return c
@@ -167,26 +194,78 @@ class Sensors:
     def compiled(self):
         """The C twin for the compiled loop: (address of ``urvm_sensors_apply``, handle), or None when
         the native library is not built. One twin per Sensors, kept alive with it; ``reset()`` resets
-        it too, so a run that starts with ``reset()`` starts both from the beginning."""
+        it too. The run goes on where the last one, on either loop, left it: the twin gets the Python
+        state here if ``apply`` ran last, and ``apply`` takes the twin's back if the compiled loop did
+        (so a run continued on the other backend senses the same numbers)."""
         if self._native is None:
             from ..native import NativeUnavailable
             try:
                 self._native = NativeSensors(self)
             except (NativeUnavailable, AttributeError):     # not built, or built without the sensors
                 return None
+        if self._live == "python":
+            self._native.set_state(self._state())
+        self._live = "c"
         return self._native.entry
+
+    def raise_compiled(self, t, truth):
+        """Raise what ``apply`` raises where the C twin refused truth at time t (the compiled loop's
+        sensors failure), from the twin's own last update time: the Python loop's error."""
+        t_last = self._native.last_time() if self._native is not None else None
+        self._checked(t, truth, t_last)
+        raise RuntimeError(f"Sensors: the compiled sensors failed at t = {t} s where the Python ones do not")
 
     def reset(self):
         if self._native is not None:
             self._native.reset()
+        self._live = None          # which twin ran last ("python", "c"): the other is behind it
         self._t_last = None
         self._calls = 0
         self._ch = {name: {"t0": None, "k": 0, "count": 0, "held": None, "queue": None}
                     for name in CHANNELS}
 
+    def _state(self):
+        """The mutable state as ``urvm_sensors_get_state`` lays it out: [has_t, t_last, calls, per
+        channel (has_t0, has_held, t0, k, count), held (size), the latency queues]."""
+        head = [float(self._t_last is not None), self._t_last or 0.0, float(self._calls)]
+        held, queues = np.zeros(self.size), []
+        for name in CHANNELS:
+            st, sl, L = self._ch[name], self.slices[name], self.channels[name]["latency"]
+            head += [float(st["t0"] is not None), float(st["held"] is not None), st["t0"] or 0.0,
+                     float(st["k"]), float(st["count"])]
+            if st["held"] is not None:
+                held[sl] = st["held"]
+            if L > 0:
+                rows = st["queue"] or [np.zeros(sl.stop - sl.start)] * (L + 1)
+                queues += [np.concatenate(rows)]
+        return np.concatenate([np.array(head), held, *queues])
+
+    def _load(self, state):
+        """The Python twin set to a state of ``_state``'s layout (the C twin's)."""
+        self._t_last = float(state[1]) if state[0] else None
+        self._calls = int(state[2])
+        held, q = state[3 + 5 * len(CHANNELS):], 3 + 5 * len(CHANNELS) + self.size
+        for c, name in enumerate(CHANNELS):
+            has_t0, has_held, t0, k, count = state[3 + 5 * c:8 + 5 * c].tolist()
+            sl, L, st = self.slices[name], self.channels[name]["latency"], self._ch[name]
+            size = sl.stop - sl.start
+            st.update(t0=t0 if has_t0 else None, k=k, count=int(count),
+                      held=held[sl].copy() if has_held else None, queue=None)
+            if L > 0:
+                if has_held:
+                    st["queue"] = [state[q + r * size:q + (r + 1) * size].copy() for r in range(L + 1)]
+                q += (L + 1) * size
+
+    def _take_over(self):
+        """Before the Python twin runs: the C twin's state, if the compiled loop ran last."""
+        if self._live == "c":
+            self._load(self._native.state())
+        self._live = "python"
+
     # -- one controller update ------------------------------------------------------------------
-    def apply(self, t, truth):
-        """The measured vector (float64, same layout as ``truth``) at a controller update at time t."""
+    def _checked(self, t, truth, t_last):
+        """(t, truth) as floats, or the ValueError ``apply`` raises for them after an update at t_last
+        (None: none yet)."""
         x = np.asarray(truth, dtype=float)
         if x.shape != (self.size,):
             raise ValueError(f"Sensors.apply: truth must be [eta 6, nu 6, q {self.n_joints}, qd "
@@ -195,8 +274,14 @@ class Sensors:
         t = float(t)
         if not math.isfinite(t):
             raise ValueError(f"Sensors.apply: t = {t} is not finite")
-        if self._t_last is not None and t < self._t_last:
-            raise ValueError(f"Sensors.apply: time went backwards ({self._t_last} -> {t}); call reset()")
+        if t_last is not None and t < t_last:
+            raise ValueError(f"Sensors.apply: time went backwards ({t_last} -> {t}); call reset()")
+        return t, x
+
+    def apply(self, t, truth):
+        """The measured vector (float64, same layout as ``truth``) at a controller update at time t."""
+        self._take_over()
+        t, x = self._checked(t, truth, self._t_last)
         self._t_last = t
         if self.perfect:
             return x.copy()
@@ -214,7 +299,7 @@ class Sensors:
                 st["held"] = self._sample(c, self._keys[name], x[sl], st["count"])
                 st["count"] += 1
                 if p != 0.0:
-                    st["k"] = math.floor((t - st["t0"]) / p + 1e-9) + 1
+                    st["k"] = _floor((t - st["t0"]) / p + 1e-9) + 1
             L = c["latency"]
             if L == 0:
                 out[sl] = st["held"]
@@ -239,7 +324,7 @@ class Sensors:
             if s != 0.0:
                 v = v + s * normal(keys[j], count)
             if qu != 0.0:
-                v = math.floor(v / qu + 0.5) * qu
+                v = _floor(v / qu + 0.5) * qu
             y[j] = v
         return np.array(y)
 
@@ -272,6 +357,7 @@ class Sensors:
         return np.array(head, dtype=float)
 
     def __getstate__(self):     # picklable (process pools, Ray): the C twin is rebuilt on demand
+        self._take_over()          # the state a copy carries is the Python twin's
         state = self.__dict__.copy()
         state["_native"] = None
         return state
@@ -332,6 +418,24 @@ class NativeSensors:
     def reset(self):
         self.lib.urvm_sensors_reset(self.handle)
 
+    def state(self):
+        """The C state (``Sensors._state``'s layout)."""
+        out = np.zeros(self.lib.urvm_sensors_state_size(self.handle))
+        self.lib.urvm_sensors_get_state(self.handle, out.ctypes.data)
+        return out
+
+    def set_state(self, state):
+        st = np.ascontiguousarray(state, dtype=float)
+        if st.size != self.lib.urvm_sensors_state_size(self.handle):
+            raise ValueError(f"NativeSensors.set_state: {st.size} numbers, the sensors' state has "
+                             f"{self.lib.urvm_sensors_state_size(self.handle)}")
+        self.lib.urvm_sensors_set_state(self.handle, st.ctypes.data)
+
+    def last_time(self):
+        """The time of the last update, None before the first (since construction or reset)."""
+        t = ctypes.c_double(0.0)
+        return t.value if self.lib.urvm_sensors_last_time(self.handle, ctypes.byref(t)) else None
+
     def apply(self, t, truth):
         x = np.ascontiguousarray(truth, dtype=float)
         out = np.empty(self.size)
@@ -351,3 +455,7 @@ def _signatures(lib):
     lib.urvm_sensors_free.restype, lib.urvm_sensors_free.argtypes = None, (P,)
     lib.urvm_sensors_reset.restype, lib.urvm_sensors_reset.argtypes = None, (P,)
     lib.urvm_sensors_apply.restype, lib.urvm_sensors_apply.argtypes = I, (P, D, P, P, I)
+    lib.urvm_sensors_last_time.restype, lib.urvm_sensors_last_time.argtypes = I, (P, P)
+    lib.urvm_sensors_state_size.restype, lib.urvm_sensors_state_size.argtypes = I, (P,)
+    lib.urvm_sensors_get_state.restype, lib.urvm_sensors_get_state.argtypes = None, (P, P)
+    lib.urvm_sensors_set_state.restype, lib.urvm_sensors_set_state.argtypes = None, (P, P)

@@ -13,6 +13,10 @@ The servo sees measurements only (the controller's door): it keeps its integral 
 calls and nothing else. ``JointServo.tuned`` picks the gains of a critically damped second-order
 loop on a joint of effective inertia I (kp = I w^2, kd = 2 I w, ki = kp w / 10) and refuses a
 bandwidth that the sampled loop cannot hold (w dt >= 0.5).
+
+The compiled pool replay (urvm_mj/native/src/urvm_replay.c) computes ``torque`` in C with the same
+operations in the same order; keep the two in step (the equality is
+tests/experiments/test_pool_replay.py::test_compiled_servo_equals_joint_servo_in_saturation).
 """
 import numpy as np
 

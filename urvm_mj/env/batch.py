@@ -20,6 +20,12 @@ inputs, their env's step count) is brought up to date when it is looked at: ``en
 and ``physics`` do that before they return. Other tasks
 (reach, ee_tracking, user pilots) step copy by copy, on Python threads when there are several.
 
+Threads, copies, signals: a BatchEnv belongs to one thread at a time (a call while another thread is
+inside one raises ``urvm_mj.plant.threads.ConcurrentUse`` naming it); ``copy.deepcopy`` and pickle
+give an independent BatchEnv (copies of its envs, a thread pool of its own) that steps on bit for bit
+as the original would; a long step returns to Python often enough for Ctrl-C (the compiled batch's
+calls are sliced, ``urvm_mj.loop.native``).
+
 Auto-reset (dm_env's convention, Gymnasium's "next step"): a copy whose step was LAST is reset by
 the *following* ``step``, which ignores that copy's action and returns its first observation with
 step_type FIRST, reward 0 and discount 1 (dm_env gives None for both at FIRST: arrays need numbers).
@@ -37,6 +43,7 @@ from dm_control.suite import base
 from ..checks import count
 from ..loop import native as cl
 from ..plant import Plant
+from ..plant.threads import OneThread, exclusive
 from . import observe
 from .tasks import OBSERVE_PARAMS, URVMTask
 
@@ -46,16 +53,40 @@ BatchStep = collections.namedtuple("BatchStep", "step_type reward discount obser
 FIRST, MID, LAST = (int(s) for s in (dm_env.StepType.FIRST, dm_env.StepType.MID, dm_env.StepType.LAST))
 
 
+MAX_SEED = 2**32 - 1      # numpy.random.RandomState's largest integer seed
+
+
+def _is_int(x):
+    return isinstance(x, (int, np.integer)) and not isinstance(x, (bool, np.bool_))
+
+
+def _seed(s, what):
+    """None, a RandomState (used as it is) or an integer seed in [0, MAX_SEED]."""
+    if s is None or isinstance(s, np.random.RandomState):
+        return s
+    if not _is_int(s) or not 0 <= int(s) <= MAX_SEED:
+        raise ValueError(f"BatchEnv: {what} must be None or a whole number in [0, 2**32 - 1], got "
+                         f"{type(s).__name__} {s!r}")
+    return int(s)
+
+
 def _seeds(seeds, n, what):
     if seeds is None:
         return [None] * n
-    if isinstance(seeds, (int, np.integer)) and not isinstance(seeds, bool):
-        return [int(seeds) + i for i in range(n)]          # Gymnasium's vector convention: seed + i
-    seeds = list(seeds)
+    if _is_int(seeds):                   # Gymnasium's vector convention: copy i gets seed + i
+        _seed(seeds, what)
+        return [_seed(int(seeds) + i, f"{what} + {i} (copy {i}'s seed)") for i in range(n)]
+    try:
+        if isinstance(seeds, (str, bytes, dict)):
+            raise TypeError
+        seeds = list(seeds)
+    except TypeError:
+        raise ValueError(f"BatchEnv: {what} must be None, one whole number (copy i gets seed + i) or "
+                         f"{n} seeds, got {type(seeds).__name__} {seeds!r}") from None
     if len(seeds) != n:
         raise ValueError(f"BatchEnv: {what} must be None, one seed (copy i gets seed + i) or {n} seeds, "
                          f"got {len(seeds)}")
-    return seeds
+    return [_seed(x, f"{what}[{i}]") for i, x in enumerate(seeds)]
 
 
 class BatchEnv:
@@ -84,26 +115,46 @@ class BatchEnv:
             envs.append(load(task_name, task_kwargs={**kw, **extra, "random": s},
                              environment_kwargs=environment_kwargs))
         self.task_name = task_name
+        self.threads = min(self.n, os.cpu_count() or 1) if threads is None else \
+            count(threads, "BatchEnv: threads", minimum=1)
+        self._adopt(envs)
+        # the episodes' bookkeeping, for every copy (written into its env by _sync)
+        self._count = np.array([e._step_count for e in envs])
+        self._limit = np.array([e._step_limit for e in envs], dtype=float)
+        self._last = np.array([e._reset_next_step for e in envs])
+
+    def _adopt(self, envs):
+        """The batch around its copies' envs (at construction, and in a copy of the batch)."""
+        self._guard = OneThread("BatchEnv")
         self._envs = envs
         self._tasks = [e.task for e in envs]
         self._physics = [e.physics for e in envs]
         self._cls = type(self._tasks[0])
         self._flat = envs[0]._flat_observation
         self._n_sub = envs[0]._n_sub_steps
-        self.threads = min(self.n, os.cpu_count() or 1) if threads is None else \
-            count(threads, "BatchEnv: threads", minimum=1)
         self._pool = ThreadPoolExecutor(self.threads - 1) if self.threads > 1 else None
         self._chunks = [c for c in np.array_split(np.arange(self.n), self.threads) if c.size]
-        # the episodes' bookkeeping, for every copy (written into its env by _sync)
-        self._count = np.array([e._step_count for e in envs])
-        self._limit = np.array([e._step_limit for e in envs], dtype=float)
-        self._last = np.array([e._reset_next_step for e in envs])
         self._compiled = None      # the compiled batch: (Batch, observation rows, references, keys), or None
         self._stale = True         # the copies' loops may have changed (a reset, a look inside)
         self._rows = None          # the last compiled step's input rows, not yet held by the copies
 
+    # -- copies and pickles: the envs copied (their Plants, tasks, random states), the rest rebuilt --
+    _PLAIN = ("n", "task_name", "threads", "_count", "_limit", "_last")
+
+    @exclusive
+    def __getstate__(self):
+        self._sync()
+        self._stale = True
+        return {**{k: getattr(self, k) for k in self._PLAIN}, "envs": self._envs}
+
+    def __setstate__(self, state):
+        for k in self._PLAIN:
+            setattr(self, k, state[k])
+        self._adopt(state["envs"])
+
     # -- the copies (brought up to date first) -------------------------------------------------
     @property
+    @exclusive
     def envs(self):
         """The copies' environments (their bookkeeping up to date)."""
         self._sync()
@@ -142,13 +193,15 @@ class BatchEnv:
         return self._envs[0].control_timestep()
 
     # -- episodes ---------------------------------------------------------------------------
+    @exclusive
     def reset(self, seeds=None):
         """Reset every copy (reseeding their tasks' ``random`` when ``seeds`` is given, as in
         ``__init__``); returns the observations, dict of (n, ...) arrays."""
+        seeds = _seeds(seeds, self.n, "reset seeds")       # all checked before any copy is reset
         self._sync()
-        for i, (e, s) in enumerate(zip(self._envs, _seeds(seeds, self.n, "reset seeds"))):
+        for i, (e, s) in enumerate(zip(self._envs, seeds)):
             if s is not None:
-                e.task._random = np.random.RandomState(s)
+                e.task._random = s if isinstance(s, np.random.RandomState) else np.random.RandomState(s)
             self._reset_copy(i)
         return self._observe()
 
@@ -157,6 +210,7 @@ class BatchEnv:
         self._count[i], self._last[i] = 0, False
         self._stale = True
 
+    @exclusive
     def step(self, actions):
         """One control step of every copy: ``actions`` (n,) + the action shape. Returns a
         ``BatchStep`` of arrays: step_type (n,) (dm_env.StepType values), reward (n,), discount (n,),
@@ -327,6 +381,7 @@ class BatchEnv:
             return collections.OrderedDict([(control.FLAT_OBSERVATION_KEY, flat)])
         return obs
 
+    @exclusive
     def close(self):
         self._sync()
         if self._pool is not None:

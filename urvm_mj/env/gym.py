@@ -13,7 +13,14 @@ with ``truncated=True`` at the time limit (dm_env's LAST with discount 1).
     v = make_vec("station_keeping", 8, threads=2)    # a gymnasium.vector.VectorEnv (next-step autoreset)
     obs, info = v.reset(seed=0)                      # copy i seeded with 0 + i
     obs, rewards, terminations, truncations, info = v.step(v.action_space.sample())
+
+The vector env is its ``BatchEnv``'s: one thread at a time (``ConcurrentUse`` otherwise), and
+``copy.deepcopy`` / pickle give an independent vector env (its BatchEnv copied, its spaces and
+random generator too) whether or not it has stepped.
 """
+import numpy as np
+
+from ..plant.threads import OneThread, exclusive
 
 
 def make(task_name, *, task_kwargs=None, environment_kwargs=None, render_mode=None, render_kwargs=None):
@@ -37,7 +44,8 @@ def make_vec(task_name, n, *, seeds=None, task_kwargs=None, environment_kwargs=N
     action and returns its first observation with reward 0, terminated = truncated = False.
     ``reset(seed=s)`` seeds copy i with s + i (a list: one seed per copy), as
     ``make(task_name).reset(seed=s + i)`` seeds a single env; terminations are dm_env LASTs with
-    discount 0, truncations those with discount > 0 (the time limit)."""
+    discount 0, truncations those with discount > 0 (the time limit). ``reset(seed=None)`` leaves the
+    copies' random states as they are (gymnasium's None); ``options`` are not supported (None or {})."""
     from .batch import BatchEnv
     cls = _vector_env_class()
     return cls(BatchEnv(task_name, n, seeds=seeds, task_kwargs=task_kwargs,
@@ -45,6 +53,12 @@ def make_vec(task_name, n, *, seeds=None, task_kwargs=None, environment_kwargs=N
 
 
 _VECTOR = {}
+
+
+def _new_vector_env():
+    """An empty URVMVectorEnv for unpickling and copying (its state follows: ``__reduce__``)."""
+    cls = _vector_env_class()
+    return cls.__new__(cls)
 
 
 def _vector_env_class():
@@ -65,6 +79,7 @@ def _vector_env_class():
         metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
 
         def __init__(self, batch):
+            self._guard = OneThread("make_vec env (URVMVectorEnv)")
             self.batch = batch
             self.num_envs = batch.n
             self.single_observation_space = dm_spec2gym_space(batch.observation_spec())
@@ -72,10 +87,24 @@ def _vector_env_class():
             self.observation_space = batch_space(self.single_observation_space, batch.n)
             self.action_space = batch_space(self.single_action_space, batch.n)
 
+        @exclusive
         def reset(self, *, seed=None, options=None):
-            super().reset(seed=seed)
-            return dict(self.batch.reset(seeds=seed)), {}
+            """seed: None, an int (copy i gets seed + i) or one seed per copy (gymnasium's
+            SyncVectorEnv convention); every seed is checked before any copy is reset."""
+            if options:
+                raise ValueError(f"make_vec env reset: options are not supported (every copy is reset); "
+                                 f"got {options!r}")
+            try:
+                obs = self.batch.reset(seeds=seed)
+            except ValueError as e:
+                e.add_note(f"make_vec env reset: seed={seed!r} (None, one whole number: copy i gets "
+                           f"seed + i, or one seed per copy)")
+                raise
+            if seed is None or isinstance(seed, (int, np.integer)):
+                super().reset(seed=None if seed is None else int(seed))   # the vector env's own np_random
+            return dict(obs), {}
 
+        @exclusive
         def step(self, actions):
             st = self.batch.step(actions)
             last = st.step_type == LAST
@@ -84,6 +113,10 @@ def _vector_env_class():
 
         def close_extras(self, **kwargs):
             self.batch.close()
+
+        def __reduce__(self):
+            # a class made at first use (gymnasium is optional): rebuilt by a module-level function
+            return (_new_vector_env, (), self.__dict__)
 
     _VECTOR["cls"] = URVMVectorEnv
     return URVMVectorEnv

@@ -53,23 +53,7 @@ def _constant(pilot):
     return isinstance(pilot, (np.ndarray, list, tuple))
 
 
-class EnvDrive(Drive):
-    """A ``loop.Drive`` that copies and pickles: its compiled driver (a C handle, the u_a observer's
-    state in C) is rebuilt in the copy and given the original's state, never shared."""
-
-    def __getstate__(self):
-        st = dict(self.__dict__)
-        native = st.pop("_native")
-        st["_native_state"] = None if native is None else native.state()
-        return st
-
-    def __setstate__(self, st):
-        st = dict(st)
-        native_state = st.pop("_native_state")
-        self.__dict__.update(st)
-        self._native = None
-        if native_state is not None:
-            self.compiled().set_state(native_state)
+EnvDrive = Drive     # the name the tasks use; a loop.Drive copies and pickles itself (loop/drive.py)
 
 
 class URVMPhysics(dm_mujoco.Physics):
@@ -281,7 +265,7 @@ class URVMPhysics(dm_mujoco.Physics):
         self._tau_time = p.data.time
 
     def forward(self):
-        with callbacks(), self.check_invalid_state():
+        with self._plant.guard, callbacks(), self.check_invalid_state():
             mujoco.mj_forward(self.model.ptr, self.data.ptr)
 
     def reset(self, keyframe_id=None):

@@ -14,6 +14,8 @@ more than any thruster gives.
 Metric: the area under the end-effector absolute error |ee - ee_ideal| (ideal: welded vehicle,
 still water, the thesis' 5.3.2 path) for each controller, and their ratio.
 """
+import copy
+
 import numpy as np
 
 from ..control import SMCGains, StationKeeper, dof_index
@@ -43,11 +45,15 @@ def simulate(*, tau=THESIS_TORQUES, duration=10.0, velocity=(1.0, 1.0, 0.0), pul
     kw = dict(integrator=integrator, timestep=timestep)
     out = {"fixed": run_case(Plant(mjcf, fixed_base=True, thrusters=False, **kw), duration, tau,
                              record_every=record_every, progress=progress, label="fixed (ideal)", loop=loop)}
+    # the two controlled runs start from one compiled plant: a copy is an exact, independent Plant
+    # (the same bits as compiling the MJCF again) without a second compilation
+    template = Plant(mjcf, current=cur, **kw)
     for model in ("aba", "newton-euler"):
         keeper = StationKeeper(desc, gains=gains, dofs=dofs, model=model, period=period,
                                allocation=allocation,
                                thrust_limit=thrust_limit, voltage_limit=voltage_limit, inertia=inertia)
-        out[model] = run_case(Plant(mjcf, current=cur, **kw), duration, tau, keeper=keeper,
+        plant = copy.copy(template) if model == "aba" else template
+        out[model] = run_case(plant, duration, tau, keeper=keeper,
                               current_known=current_known, record_every=record_every, progress=progress,
                               label=model, loop=loop)
     ideal = out["fixed"]
@@ -71,7 +77,7 @@ def simulate(*, tau=THESIS_TORQUES, duration=10.0, velocity=(1.0, 1.0, 0.0), pul
     metrics["ee_error_area_ratio_aba_over_newton_euler"] = a / n
     metrics["ee_error_area_improvement_percent"] = 100.0 * (1.0 - a / n)
     info = {"dofs": list(dofs), "gains": repr(gains), "current": repr(cur)}
-    return ExperimentResult(NAME, out, metrics, model=Plant(mjcf, timestep=timestep).model,
+    return ExperimentResult(NAME, out, metrics, model=template.model,   # a free vehicle, for replay
                             ideal_case="fixed",
                             info=info)
 

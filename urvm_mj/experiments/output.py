@@ -82,6 +82,21 @@ class _Lock:
             os.close(self.fd)
 
 
+def probe_writable(folder):
+    """Refuse (``OutputError``, naming the folder) a folder in which a new file cannot be made: the
+    permission bits, an immutable or read-only mount, a full disk, all found by making one (and
+    removing it) before a run rather than when its results are written."""
+    probe = Path(folder) / f".write-probe-{os.getpid()}"
+    try:
+        os.close(os.open(probe, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600))
+    except OSError as e:
+        raise OutputError(f"cannot write in {folder}: {e.strerror or e}") from None
+    try:
+        os.unlink(probe)
+    except OSError as e:
+        raise OutputError(f"cannot remove files in {folder}: {e.strerror or e}") from None
+
+
 def _holder(path):
     try:
         return Path(path).read_text().strip() or "?"

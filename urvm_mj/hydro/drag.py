@@ -9,20 +9,97 @@ Vehicle (box, eq 4.8-4.10)
     (D = box edge lengths). The strip integral is a cubic, so it is evaluated exactly.
 
 Link (cylinder, eq 4.11)
-    the normal relative velocity along the axis is v_n(l) = alpha + l beta (affine in l);
-    the integrand |v_n| v_n is smooth except where |v_n| is smallest, at l* = -alpha.beta/|beta|^2,
-    so the interval is split there and each piece gets CYLINDER_GAUSS_POINTS-point
-    Gauss-Legendre quadrature. Exact when alpha and beta are parallel (pure rotation about a
-    point on the axis, or pure translation); otherwise the worst relative error measured over
-    random states is 7e-12 (1.8e-7 with 8 points)
-    (measured against adaptive quadrature in tests/hydro/test_drag.py).
+    the normal relative velocity along the axis is v_n(l) = alpha + l beta (affine in l), so
+    int |v_n| v_n dl = alpha S_0 + beta S_1 and int l |v_n| v_n dl = alpha S_1 + beta S_2 with
+    S_p = int l^p s(l) dl, s(l) = |v_n(l)| = sqrt(|beta|^2 (l - l*)^2 + d^2), l* the point of least
+    normal speed and d that speed. s has its branch points at l* +- i d/|beta|:
+    - within CYLINDER_CLOSED = (3, 10) half-lengths of the middle (along, off the axis line), the
+      S_p are the exact integrals (``_strip_closed``: one logarithm, no series);
+    - farther away s is smooth on the link and Gauss-Legendre on the whole length is used, with
+      the fewest of 16, 8, 4, 2 points (CYLINDER_GAUSS_POINTS at most) whose error bound
+      rho^-(2m-2) <= 1e-18 holds (rho: the Bernstein ellipse through the branch points, bounded
+      below by a rectangle test).
+    Exact for alpha parallel to beta (pure rotation about a point on the axis) or beta = 0 (pure
+    translation); elsewhere the worst relative error measured over random states is ~1e-14 (the
+    closed form's cancellations) against a Richardson-extrapolated strip sum and an extended
+    precision evaluation (tests/hydro/test_drag.py). The native plugin evaluates the same formulas
+    in the same order (urvm_mj/native/src/urvm_hydro.c, cylinder_drag).
 """
+import math
+
 import numpy as np
 
 from ..spatial3 import cross
 
 CYLINDER_GAUSS_POINTS = 16
-_GL_X, _GL_W = np.polynomial.legendre.leggauss(CYLINDER_GAUSS_POINTS)
+CYLINDER_CLOSED = (3.0, 10.0)   # the closed-form rectangle, in half-lengths: along, off the axis line
+
+
+def _gauss_orders(n):
+    """The quadrature orders n, n/2, n/4, n/8 (>= 2), cheapest first."""
+    orders = []
+    while len(orders) < 4 and (n >= 2 or not orders):
+        orders.append(n)
+        n //= 2
+    return orders[::-1]
+
+
+def _ellipse_rectangle(m):
+    """Half-sides (a, b), in half-lengths, of the rectangle around the Bernstein ellipse of
+    rho = 10^(9/(m-1)): outside it m-point Gauss-Legendre of l^p s(l) (p <= 2) errs by < 1e-18."""
+    rho = 10.0 ** (9.0 / (m - 1))
+    return 0.5 * (rho + 1.0 / rho), 0.5 * (rho - 1.0 / rho)
+
+
+_ORDERS = _gauss_orders(CYLINDER_GAUSS_POINTS)
+_GAUSS = {m: np.polynomial.legendre.leggauss(m) for m in _ORDERS}
+_RECTANGLE = {m: _ellipse_rectangle(m) for m in _ORDERS if m >= 2}
+
+
+def _inside(l2, d2, bb, h, rectangle):
+    ah, bh = rectangle[0] * h, rectangle[1] * h
+    return l2 <= ah * ah and d2 <= bb * (bh * bh)
+
+
+def _strip_closed(t1, t2, bb, d2):
+    """T_q = int_{t1}^{t2} t^q s dt (q = 0, 1, 2), s = sqrt(bb t^2 + d2), bb > 0, exactly:
+    T_0 = [t s]/2 + d2/(2 sqrt(bb)) log(P(t2)/P(t1)) with P(t) = sqrt(bb) t + s (d2/(s - sqrt(bb) t)
+    for t < 0, the same without a difference); T_1 = [(s^3 - d2^(3/2)) / (3 bb)], each end written
+    as t^2 (s^2 + s sqrt(d2) + d2) / (3 (s + sqrt(d2))); T_2 = ([t s^3] - d2 T_0) / (4 bb), from
+    d/dt (t s^3) = 4 bb t^2 s + d2 s. [g] = g(t2) - g(t1)."""
+    sb, sd = math.sqrt(bb), math.sqrt(d2)
+    q1, q2 = bb * (t1 * t1) + d2, bb * (t2 * t2) + d2
+    s1, s2 = math.sqrt(q1), math.sqrt(q2)
+    t0 = 0.5 * (t2 * s2 - t1 * s1)
+    if d2 > 0.0:
+        p1 = sb * t1 + s1 if t1 >= 0.0 else d2 / (s1 - sb * t1)
+        p2 = sb * t2 + s2 if t2 >= 0.0 else d2 / (s2 - sb * t2)
+        t0 += 0.5 * d2 / sb * math.log(p2 / p1)
+    e1, e2 = s1 + sd, s2 + sd
+    g1 = t1 * t1 * (q1 + s1 * sd + d2) / (3.0 * e1) if e1 > 0.0 else 0.0
+    g2 = t2 * t2 * (q2 + s2 * sd + d2) / (3.0 * e2) if e2 > 0.0 else 0.0
+    return t0, g2 - g1, ((t2 * (q2 / bb) * s2 - t1 * (q1 / bb) * s1) - (d2 / bb) * t0) / 4.0
+
+
+def cylinder_moments(alpha, beta, half_length):
+    """(S_0, S_1, S_2): S_p = int_{-h}^{h} l^p |alpha + l beta| dl, alpha and beta normal to the axis."""
+    h = half_length
+    bb = float(beta[0] * beta[0] + beta[1] * beta[1] + beta[2] * beta[2])
+    lmin = -float(alpha[0] * beta[0] + alpha[1] * beta[1] + alpha[2] * beta[2]) / bb if bb > 0.0 else 0.0
+    perp = alpha + lmin * beta
+    d2 = float(perp[0] * perp[0] + perp[1] * perp[1] + perp[2] * perp[2])
+    l2 = lmin * lmin
+    if bb > 0.0 and _inside(l2, d2, bb, h, CYLINDER_CLOSED):
+        t0, t1, t2 = _strip_closed(-h - lmin, h - lmin, bb, d2)
+        return t0, t1 + lmin * t0, t2 + lmin * (2.0 * t1 + lmin * t0)
+    m = next((m for m in _ORDERS if m in _RECTANGLE and not _inside(l2, d2, bb, h, _RECTANGLE[m])),
+             _ORDERS[-1])
+    x, w = _GAUSS[m]
+    l = h * x
+    t = l - lmin
+    dn = np.sqrt(bb * (t * t) + d2) * w
+    ldn = l * dn
+    return h * float(dn.sum()), h * float(ldn.sum()), h * float((l * ldn).sum())
 
 
 def box_drag(nu_r, size, area, coef, rot_coef, rho):
@@ -61,21 +138,9 @@ def cylinder_drag(nu_r, center, axis, half_length, radius, coef, rho):
     b = cross(w, e)
     alpha = a - (a @ e) * e
     beta = b - (b @ e) * e
-    bb = beta @ beta
-    h = half_length
-    # Always two pieces (split at l* when it lies inside, else at the middle): one vectorised pass.
-    ls = -(alpha @ beta) / bb if bb > 0.0 else 0.0
-    if not -h < ls < h:
-        ls = 0.0
-    lo = np.array((-h, ls))
-    half = 0.5 * (np.array((ls, h)) - lo)
-    l = ((lo + half)[:, None] + half[:, None] * _GL_X[None, :]).ravel()
-    wts = (half[:, None] * _GL_W[None, :]).ravel()
-    vn = alpha[None, :] + l[:, None] * beta[None, :]
-    dens = np.sqrt((vn * vn).sum(axis=1)) * wts
-    f_l = vn * dens[:, None]
+    s0, s1, s2 = cylinder_moments(alpha, beta, half_length)
     k = -0.5 * rho * coef * 2.0 * radius
-    force = k * f_l.sum(axis=0)
-    first = k * (l @ f_l)       # int l dF, for the moment
+    force = k * (alpha * s0 + beta * s1)
+    first = k * (alpha * s1 + beta * s2)   # int l dF, for the moment
     moment = cross(c, force) + cross(e, first)
     return np.concatenate((force, moment))

@@ -13,11 +13,10 @@ a Python function current still works, called from the step as usual).
 """
 import numpy as np
 
-from ..checks import step_count
-from ..control import Measurement, pose_error_body, pose_errors_body
-from ..records import record, stack
-from ..state import free_joint_to_fossen
+from ..checks import count, run_steps
+from ..control import Measurement
 from . import native as cl
+from . import series as series_of
 
 RAW = ("t", "qpos", "qvel", "act")
 CHUNK = 2000      # steps per foreign call: progress and Ctrl-C between chunks
@@ -65,7 +64,8 @@ def closed_loop(plant, duration, tau=None, *, keeper=None, current_known=True, r
     """Step ``plant`` for ``duration`` s (``round(duration / timestep)`` steps) under the pilot's
     ``tau`` (None, a constant, a built-in profile or a callable of t); with a ``keeper``, its voltages
     from what it may see (``Measurement.from_plant``, with the plant's current when
-    ``current_known``). Samples every ``record_every`` steps and the last.
+    ``current_known``). Samples every ``record_every`` steps (a whole number >= 1, checked before
+    anything runs, as the Python loop checks it) and the last.
 
     series: "full" (``records.record`` per sample: the state, ee, coupling_wrench, thrust, inputs,
     with an evaluation of the plant per sample after the run), "state" (the state, inputs and the
@@ -77,9 +77,12 @@ def closed_loop(plant, duration, tau=None, *, keeper=None, current_known=True, r
     backend: None (compiled when it can take the run), "native" (compiled or an error saying why
     not), "python" (the reference loop). Raises what ``Plant.step`` and the keeper raise, with the
     plant left at its state before the failing step."""
-    n = step_count(duration, plant.timestep)
+    n = run_steps(duration, plant.timestep)
+    record_every = count(record_every, "record_every", minimum=1)   # both backends: the same words
     if keeper is not None and drive is not None:
         raise ValueError("closed_loop: give a keeper or a drive, not both")
+    if drive is not None:
+        drive.set_demand(drive.demand)   # a demand assigned past set_demand is checked as set_demand does
     if series not in ("full", "state", None):
         raise ValueError(f"series must be 'full', 'state' or None, got {series!r}")
     if backend not in (None, "native", "python"):
@@ -152,9 +155,10 @@ def _raw(plant, loop):
 
 def _expand(plant, loop, series, nk, eta0, Lam, keeping):
     """The recorded raw samples -> the series of ``records.record`` ("full": the plant evaluated at
-    each sample) or of ``records.state_record`` ("state": vectorised, no evaluation), + control."""
+    each sample) or of ``records.state_record`` ("state": vectorised, no evaluation), + control
+    (``loop.series``: "full" at compiled speed, equal to ``records.record``)."""
     t, qpos, qvel, act = _raw(plant, loop)
-    nrec, nj = t.size, plant.n_joints
+    nrec = t.size
     inputs = loop.rec_input[:nrec]
     ctl = {}
     if keeping:
@@ -167,29 +171,8 @@ def _expand(plant, loop, series, nk, eta0, Lam, keeping):
         ctl = {"thrust_cmd": diag[:, sl["thrust_cmd"]], "ua_est": diag[:, sl["ua_est"]],
                "omega_d": diag[:, sl["omega_d"]]}
     if series == "state":
-        if plant.floating:
-            eta, nu = free_joint_to_fossen(qpos[:, :7], qvel[:, :6])
-        else:
-            eta, nu = np.zeros((nrec, 6)), np.zeros((nrec, 6))
-        adr = plant.thruster_act_adr
-        out = {"t": t.copy(), "eta": eta, "nu": nu, "q": qpos[:, plant.qpos_adr],
-               "qd": qvel[:, plant.dof_adr],
-               "omega": act[:, adr], "ua": act[:, adr + 1], "qpos": qpos.copy(), "tau": inputs[:, :nj].copy(),
-               "voltage": inputs[:, nj:].copy(), **{k: v.copy() for k, v in ctl.items()},
-               "error_body": pose_errors_body(eta, eta0)}
-        _set_raw(plant, t[-1], qpos[-1], qvel[-1], act[-1])
-        plant.forward(inputs[-1, :nj], inputs[-1, nj:] if plant.n_thrusters else None)
-        return out
-    rows = []
-    for i in range(nrec):
-        _set_raw(plant, t[i], qpos[i], qvel[i], act[i])
-        plant.forward(inputs[i, :nj], inputs[i, nj:] if plant.n_thrusters else None)
-        extra = {k: v[i] for k, v in ctl.items()}
-        if keeping:
-            extra["wrench_delivered"] = Lam @ plant.thrust()
-        extra["error_body"] = pose_error_body(plant.state.eta, eta0)
-        rows.append(record(plant, extra))
-    return stack(rows)
+        return series_of.state(plant, t, qpos, qvel, act, inputs, ctl, eta0)
+    return series_of.full(plant, t, qpos, qvel, act, inputs, ctl, eta0, Lam, keeping)
 
 
 def _set_raw(plant, t, qpos, qvel, act):
@@ -220,17 +203,30 @@ def raise_failure(plant, loop, why, *, keeper=None, drive=None, current_known=Fa
                                  f"|qvel| or |act| > {native.state_bound():g}")
     # the Measurement the Python loop forms here (it raises, naming the field, for a non-finite one)
     meas = Measurement.from_plant(plant, tau=tau, current=plant.current if current_known else None)
+    if sensors is not None and keeper is not None and why in (cl.WHY_MEASUREMENT, cl.WHY_CONTROLLER,
+                                                              cl.WHY_VOLTAGE):
+        # what the keeper saw: the sensed input urvm_loop.c's voltages() formed after the true one in
+        # the loop's work buffer ([t, eta, nu, q, qd, tau, Omega, current]), made a Measurement as
+        # reference.sensed makes it (which raises, naming the field, for a non-finite one)
+        m, n, h = plant.model, plant.n_joints, plant.n_thrusters
+        s = loop.work[1 + m.nq + 2 * m.nv + m.na + 13 + 3 * n + h + 7:]
+        meas = Measurement(t=meas.t, eta=s[1:7], nu=s[7:13], q=s[13:13 + n], qd=s[13 + n:13 + 2 * n],
+                           tau=meas.tau, omega=s[13 + 3 * n:13 + 3 * n + h], current=meas.current)
     if why == cl.WHY_CONTROLLER and keeper is not None:
         keeper.compiled.raise_for(int(loop.L.code), meas)
     if why == cl.WHY_CONTROLLER and drive is not None:
         nd = drive.compiled()
         nd.raise_for(int(loop.L.code), meas.t, nd.diag[nd.layout["thrust_cmd"]].copy())
     if why == cl.WHY_VOLTAGE:
-        raise ValueError(f"StationKeeper: non-finite voltages {loop.volts.tolist()} at t = {meas.t} s")
+        if keeper is not None:      # the keeper's own check: non-finite voltages
+            keeper.compiled.raise_for_voltages(loop.volts.copy(), meas)
+        plant.forward(tau, volts)   # the plant's: a non-finite voltage or one beyond its bound
+        raise ValueError(f"closed_loop: voltages {loop.volts.tolist()} at t = {meas.t} s are beyond "
+                         f"{native.state_bound():g}")
     if why == cl.WHY_SENSORS:
         if sensors is not None:     # the Python twin says what is wrong (size, time), in its words
             truth = np.concatenate((meas.eta, meas.nu, meas.q, meas.qd, meas.omega))
-            sensors.apply(meas.t, truth)
+            sensors.raise_compiled(meas.t, truth)
         raise ValueError(f"closed_loop: the sensors failed at t = {meas.t} s")
     raise RuntimeError(f"closed_loop: the compiled loop failed (code {why}) at t = {plant.time} s")
 

@@ -1,13 +1,19 @@
 """``Drive``: the vehicle's low-level loop alone as the voltage source of a run — a body wrench or a
 thrust demand through ``ThrusterDriver`` (allocation + model-based thruster control with its u_a
 observer, eq 6.40-6.45), every ``hold`` plant steps (its zero-order hold). The thruster-control
-experiment (a thrust step on one thruster) and the ``station_keeping_wrench`` task drive this way."""
+experiment (a thrust step on one thruster) and the ``station_keeping_wrench`` task drive this way.
+
+Copies and pickles: the compiled driver (``compiled()``: a C handle, the u_a observer's state in C)
+is never shared; a copy gets its own, rebuilt when it is first used and given the original's state,
+so the copy drives on bit for bit as the original would (tests/loop/test_native_objects.py)."""
 from dataclasses import dataclass, field
 from typing import Any, Optional
 
 import numpy as np
 
 from ..control import ThrusterDriver
+from ..plant.threads import Claim
+from .native import CONTROLLER
 
 
 @dataclass
@@ -37,6 +43,7 @@ class Drive:
                                      k_fb=self.k_fb, period=self.period, discrete_gain=self.discrete_gain)
         self.set_demand(self.demand)
         self._native = None
+        self._native_state = None      # a copy's compiled-driver state, until compiled() builds it
 
     @property
     def size(self):
@@ -52,15 +59,32 @@ class Drive:
     def reset(self):
         self.driver.reset()
         if self._native is not None:
-            self._native.reset()
+            with Claim(self._native.handle.value, CONTROLLER):    # not while a loop runs it elsewhere
+                self._native.reset()
 
     def compiled(self):
-        """The compiled driver (``control.native.NativeDriver``), built on first use."""
+        """The compiled driver (``control.native.NativeDriver``), built on first use (in a copy: with
+        the state the original's had when it was copied)."""
         if self._native is None:
             from ..control.native import NativeDriver
             from ..model import Model
-            self._native = NativeDriver(self.driver, Model(self.desc))
+            native = NativeDriver(self.driver, Model(self.desc))
+            if self._native_state is not None:
+                native.set_state(self._native_state)
+            self._native, self._native_state = native, None
         return self._native
+
+    def __getstate__(self):
+        st = dict(self.__dict__)
+        native = st.pop("_native")
+        if native is not None:
+            with Claim(native.handle.value, CONTROLLER):
+                st["_native_state"] = native.state()
+        return st
+
+    def __setstate__(self, st):
+        self.__dict__.update(st)
+        self._native = None
 
     def __call__(self, m, R=None):
         """Python reference: the voltages for Measurement m (``ThrusterDriver`` / ``ThrustController``)."""

@@ -1,11 +1,23 @@
 """ctypes side of ``urvm_mj/native/src/urvm_loop.c``: one ``UrvmLoop`` record per run, its buffers
 owned here (numpy arrays kept alive by the ``NativeLoop`` object), stepped in chunks with the GIL
 released (ctypes releases it around every foreign call), so threads run loops side by side.
+
+Threads: a ``NativeLoop`` steps its Plant's MjData and drives a compiled controller it does not
+own; running it holds the loop, the Plant and the controller for that thread (``ConcurrentUse``,
+naming which, for a second thread at the same time: ``urvm_mj.plant.threads``). A ``Batch`` holds all
+of its loops' the same way. Signals: ``NativeLoop.run`` and ``Batch.run`` split a long run into
+foreign calls of about ``urvm_mj.native.SLICE_SECONDS`` each (bit for bit the same run: the C loop
+carries its whole state in its record), so Ctrl-C takes effect within a second. Copies: a loop or a
+batch is a view of its Plant's MjData and a controller's C block: neither copies nor pickles
+(``TypeError`` naming it); copy the Plant (and controller) and build a new loop, as the env's
+physics does lazily.
 """
 import ctypes
 
 import numpy as np
 
+from .. import native
+from ..plant.threads import AllOf, Claim, OneThread
 from ..scenarios import PiecewiseTorque, SinusoidTorque
 
 ABI = 2
@@ -16,6 +28,13 @@ VOLT_HELD, VOLT_KEEPER, VOLT_WRENCH, VOLT_THRUST = range(4)
 MAX_JOINTS = 64          # the C loop's torque scratch
 
 _P, _I, _D, _LL = ctypes.c_void_p, ctypes.c_int, ctypes.c_double, ctypes.c_longlong
+CONTROLLER = "compiled controller (of a StationKeeper, CentralizedSMC or loop.Drive) driven by a loop"
+
+
+def _no_copies(what):
+    raise TypeError(f"{what} cannot be copied or pickled: it is a view of its Plant's MjData and of a "
+                    f"compiled controller's C block. Copy the Plant (and the controller) and build a new "
+                    f"loop over the copy (urvm_mj.env's physics does that by itself)")
 
 
 class UrvmLoop(ctypes.Structure):
@@ -143,6 +162,11 @@ class NativeLoop:
         L.forward_after = 0
         self.L = L
         self._ref = ctypes.byref(L)
+        self._guard = OneThread("loop.native.NativeLoop")
+        self._hold = AllOf((self._guard, plant.guard, Claim(L.ctl, CONTROLLER)))
+
+    def __reduce_ex__(self, protocol):
+        _no_copies("loop.native.NativeLoop")
 
     def _ptr(self, a):
         self.keep.append(a)
@@ -166,8 +190,25 @@ class NativeLoop:
         self.L.forward_after = int(bool(on))
 
     def run(self, k_end, wrench_offset=0):
-        """Step up to index k_end (exclusive); returns WHY_* (WHY_OK when it got there)."""
-        return self.lib.urvm_loop_run(self._ref, int(k_end), int(wrench_offset))
+        """Step up to index k_end (exclusive); returns WHY_* (WHY_OK when it got there). A long run
+        is several foreign calls (``urvm_mj.native.slices``), the final forward in the last one."""
+        k_end, woff = int(k_end), int(wrench_offset)
+        L, run = self.L, self.lib.urvm_loop_run
+        with self._hold:
+            if k_end - L.k <= native.FIRST_SLICE:
+                return run(self._ref, k_end, woff)
+            forward = L.forward_after
+            try:
+                L.forward_after = 0
+                for n in native.slices(k_end - L.k):
+                    if L.k + n == k_end:
+                        L.forward_after = forward
+                    why = run(self._ref, L.k + n, woff)
+                    if why:
+                        return why
+            finally:
+                L.forward_after = forward
+            return WHY_OK
 
 
 def run_batch(loops, nstep, threads=1):
@@ -186,10 +227,28 @@ class Batch:
 
     def __init__(self, loops):
         self.loops = list(loops)
+        for what, field in (("Plant's MjData", "d"), ("compiled controller", "ctl")):
+            seen = {}
+            for i, lp in enumerate(self.loops):
+                k = getattr(lp.L, field)
+                if k and k in seen:
+                    raise ValueError(f"Batch: loops {seen[k]} and {i} share one {what}: the batch steps "
+                                     f"its loops on several threads at once, each needs its own")
+                seen[k] = i
         self.lib = library()
-        self._arr = (ctypes.POINTER(UrvmLoop) * len(self.loops))(*[ctypes.pointer(lp.L) for lp in self.loops])
+        self._arr = self._pointers(self.loops)
         self.whys = np.zeros(len(self.loops), dtype=np.intc)
         self._whys_ptr = self.whys.ctypes.data
+        self._guard = OneThread("loop.native.Batch")
+        # the loops' Plants and controllers (their own guards add nothing: a loop runs its Plant)
+        self._hold = AllOf([self._guard] + [g for lp in self.loops for g in lp._hold.guards[1:]])
+
+    @staticmethod
+    def _pointers(loops):
+        return (ctypes.POINTER(UrvmLoop) * len(loops))(*[ctypes.pointer(lp.L) for lp in loops])
+
+    def __reduce_ex__(self, protocol):
+        _no_copies("loop.native.Batch")
 
     def _buffer(self, a, name, rows=True):
         if a is None:
@@ -201,14 +260,63 @@ class Batch:
         return a.ctypes.data, (a.shape[1] if rows else a.size)
 
     def run(self, nstep, threads=1, inputs=None, obs=None, refs=None, params=None):
-        """Returns the WHY_* array (owned by this Batch: read it before the next run)."""
+        """Returns the WHY_* array (owned by this Batch: read it before the next run). A long run is
+        several foreign calls (``urvm_mj.native.slices``): the inputs written in the first, the
+        observations and final forwards in the last, a failed loop left out of the calls after its
+        failure (as the single call leaves it where it failed)."""
+        nstep, threads = int(nstep), int(threads)
         (ip, iw), (op, ow) = self._buffer(inputs, "inputs"), self._buffer(obs, "obs")
         rp, pp = self._buffer(refs, "refs")[0], self._buffer(params, "params", rows=False)[0]
-        rc = self.lib.urvm_loop_run_batch(self._arr, len(self.loops), int(nstep), self._whys_ptr,
-                                          int(threads), ip, iw, op, ow, rp, pp)
+        with self._hold:
+            if nstep <= native.FIRST_SLICE:
+                rc = self.lib.urvm_loop_run_batch(self._arr, len(self.loops), nstep, self._whys_ptr, threads,
+                                                  ip, iw, op, ow, rp, pp)
+                self._check(rc, threads, inputs, obs, refs, params)
+            else:
+                self._sliced(nstep, threads, (ip, iw), obs, (op, ow), refs, pp, (inputs, params))
+        return self.whys
+
+    def _check(self, rc, threads, inputs, obs, refs, params):
         if rc < 0:
             shape = {k: None if a is None else a.shape for k, a in (("inputs", inputs), ("obs", obs),
                                                                     ("refs", refs), ("params", params))}
             raise ValueError(f"Batch.run: a buffer does not fit the loops (threads={threads}, shapes "
                              f"{shape}; obs needs refs and params)")
-        return self.whys
+
+    def _sliced(self, nstep, threads, ins, obs, outs, refs, pp, given):
+        n = len(self.loops)
+        live = np.arange(n)               # the loops that have not failed
+        arr, whys = self._arr, np.zeros(n, dtype=np.intc)
+        self.whys[:] = 0
+        forward = [lp.L.forward_after for lp in self.loops]
+        done = 0
+        try:
+            for lp in self.loops:
+                lp.L.forward_after = 0
+            for k in native.slices(nstep):
+                last = done + k == nstep
+                ip, iw = ins if done == 0 else (None, 0)
+                op, ow, rp, sub_obs = None, 0, None, None
+                if last:
+                    for i in live:
+                        self.loops[i].L.forward_after = forward[i]
+                    if obs is not None:
+                        sub_obs = obs if live.size == n else np.zeros((live.size, obs.shape[1]))
+                        sub_refs = refs if live.size == n else np.ascontiguousarray(refs[live])
+                        op, ow, rp = sub_obs.ctypes.data, outs[1], sub_refs.ctypes.data
+                rc = self.lib.urvm_loop_run_batch(arr, live.size, k, whys.ctypes.data, threads, ip, iw,
+                                                  op, ow, rp, pp if last else None)
+                self._check(rc, threads, given[0], obs, refs, given[1])
+                done += k
+                ok = whys[:live.size] == 0
+                if sub_obs is not None and sub_obs is not obs:
+                    obs[live[ok]] = sub_obs[ok]
+                if rc:
+                    self.whys[live[~ok]] = whys[:live.size][~ok]
+                    live = live[ok]
+                    if not live.size:
+                        break
+                    arr = self._pointers([self.loops[i] for i in live])
+        finally:
+            for lp, f in zip(self.loops, forward):
+                lp.L.forward_after = f

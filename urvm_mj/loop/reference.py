@@ -6,7 +6,8 @@ record every ``record_every`` steps and the last (``forward`` with this step's i
 ``records.record``); step with (tau, volts) unless it was the last."""
 import numpy as np
 
-from ..control import Measurement, pose_error_body
+from ..checks import count
+from ..control import Measurement, pose_errors_body
 from ..records import record, stack, state_record
 from ..scenarios import profile
 
@@ -22,7 +23,10 @@ def sensed(sensors, m):
 
 def reference_loop(plant, n, tau, *, keeper=None, current_known=True, record_every=10, series="full",
                    progress=None, sensors=None, drive=None):
-    """``n`` steps of ``plant`` (see ``closed_loop``); the series of ``closed_loop``."""
+    """``n`` steps of ``plant`` (see ``closed_loop``); the series of ``closed_loop``. ``n`` and
+    ``record_every`` are whole numbers (>= 0 and >= 1), refused in ``closed_loop``'s words."""
+    n = count(n, "n")
+    record_every = count(record_every, "record_every", minimum=1)
     tau = profile(np.zeros(plant.n_joints) if tau is None else tau)
     eta0 = plant.state.eta.copy()
     Lam = plant.thruster_map() if plant.n_thrusters else None
@@ -58,11 +62,11 @@ def reference_loop(plant, n, tau, *, keeper=None, current_known=True, record_eve
                 plant.forward(tau_k, volts)
                 if keeper is not None:
                     extra["wrench_delivered"] = Lam @ plant.thrust()
-                extra["error_body"] = pose_error_body(plant.state.eta, eta0)
+                extra["error_body"] = pose_errors_body(plant.state.eta, eta0)
                 rows.append(record(plant, extra))
             else:
                 plant.forward(tau_k, volts)   # only to set the inputs the row reports
-                extra["error_body"] = pose_error_body(plant.state.eta, eta0)
+                extra["error_body"] = pose_errors_body(plant.state.eta, eta0)
                 rows.append(state_record(plant, extra))
         if k < n:
             plant.step(tau=tau_k, voltage=volts)

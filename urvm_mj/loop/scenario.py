@@ -5,8 +5,11 @@ and the compiled loop releases the GIL, so the outcomes are the same bits whatev
 (tests/loop/test_run_many.py) and two threads run ~2x as many loops as one on two cores
 (``urvm-mj bench control``).
 
-A run that diverges or raises is an Outcome with status "diverged" / "error" and the message, never
-an exception out of ``run_many``: a sweep keeps its other rows.
+A run that diverges or raises -- including a Scenario whose Plant or StationKeeper cannot be built
+from its fields -- is an Outcome with status "diverged" / "error" and the message, never an exception
+out of ``run_many``: a sweep keeps its other rows (tests/loop/test_run_many.py). The fields that can be
+checked without building anything are checked when the Scenario is made, so a bad value is named at
+once (``Scenario.__post_init__``).
 """
 import copy
 import os
@@ -16,10 +19,18 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from typing import Any, Optional
 
+from .. import checks
+from ..plant.options import check_integrator, check_timestep
 from ..scenarios import THESIS_TORQUES
 from .closed_loop import closed_loop
 
 CASES = ("controlled", "released", "fixed")
+SERIES = ("state", "full", None)
+BACKENDS = (None, "native", "python")
+MODELS = ("aba", "newton-euler")
+INERTIAS = ("gains", "model")
+STATE_FIELDS = ("t", "eta", "nu", "q", "qd", "omega", "ua")
+SEED_LIMIT = 1 << 64          # the sensors' seeds are 64-bit (``Sensors.reseed``)
 
 
 @dataclass(frozen=True)
@@ -37,6 +48,15 @@ class Scenario:
     sample: ee, coupling wrench, thrust) or None (no series; the final state only).
     seed: None, or a seed the run's sensors are reseeded with (a sweep gives each row its own, so a
     row can be replayed alone); None keeps the sensors' own seed.
+
+    integrator, timestep: as ``Plant`` takes them (None: what the MJCF's ``<option>`` writes).
+
+    Checked when made (a ValueError naming ``Scenario.<field>`` and the value): duration, timestep
+    (> 0, at most ``plant.MAX_TIMESTEP``, and the duration at least one step), period, estimate_scale,
+    voltage_limit (None or > 0), integrator, case, model, inertia, series, backend, record_every (a
+    whole number >= 1), current_known (a bool), seed (None or an integer in [0, 2**64)) and the keys
+    of ``initial``. What only a build can check (an MJCF, gains, dofs, thrust limits, the values in
+    ``initial``) fails in ``run`` as an Outcome with status "error".
     """
     duration: float = 10.0
     tau: Any = THESIS_TORQUES
@@ -64,8 +84,45 @@ class Scenario:
     seed: Optional[int] = None
 
     def __post_init__(self):
-        if self.case not in CASES:
-            raise ValueError(f"Scenario.case must be one of {CASES}, got {self.case!r}")
+        for name, options in (("case", CASES), ("series", SERIES), ("backend", BACKENDS), ("model", MODELS),
+                              ("inertia", INERTIAS)):
+            _one_of(getattr(self, name), f"Scenario.{name}", options)
+        if self.integrator is not None:
+            check_integrator(self.integrator, "Scenario.integrator")
+        if self.timestep is None:       # the MJCF's: known once the Plant is built
+            checks.scalar(self.duration, "Scenario.duration", positive=True)
+        else:
+            checks.run_steps(self.duration, check_timestep(self.timestep, "Scenario.timestep (s)"),
+                             "Scenario.duration")
+        checks.scalar(self.period, "Scenario.period (s)", positive=True)
+        checks.scalar(self.estimate_scale, "Scenario.estimate_scale", positive=True)
+        if self.voltage_limit is not None:
+            checks.scalar(self.voltage_limit, "Scenario.voltage_limit (V)", positive=True)
+        checks.count(self.record_every, "Scenario.record_every", minimum=1)
+        if not isinstance(self.current_known, bool):
+            raise ValueError(f"Scenario.current_known must be True or False, got "
+                             f"{type(self.current_known).__name__} {self.current_known!r}")
+        if self.seed is not None:
+            seed = checks.count(self.seed, "Scenario.seed")
+            if seed >= SEED_LIMIT:
+                raise ValueError(f"Scenario.seed must be < 2**64, got {seed}")
+        if self.initial is not None:
+            if not isinstance(self.initial, dict):
+                raise ValueError(f"Scenario.initial must be None or a dict of State fields {STATE_FIELDS}, "
+                                 f"got {type(self.initial).__name__} {self.initial!r}")
+            unknown = sorted(map(repr, set(self.initial) - set(STATE_FIELDS)))
+            if unknown:
+                raise ValueError(f"Scenario.initial: unknown State field(s) {', '.join(unknown)}; the fields "
+                                 f"are {STATE_FIELDS}")
+
+
+def _one_of(value, name, options):
+    try:
+        ok = any(value is o or (isinstance(value, str) and value == o) for o in options)
+    except Exception:       # an object whose == raises is not one of the options either
+        ok = False
+    if not ok:
+        raise ValueError(f"{name} must be one of {options}, got {type(value).__name__} {value!r}")
 
 
 @dataclass
@@ -93,7 +150,8 @@ def _template_key(sc):
     src = sc.mjcf
     if not (src is None or isinstance(src, (str, os.PathLike))):
         return None
-    return (None if src is None else str(src), sc.case, sc.integrator, float(sc.timestep))
+    return (None if src is None else str(src), sc.case, sc.integrator,
+            None if sc.timestep is None else float(sc.timestep))
 
 
 def build(sc):
@@ -141,12 +199,17 @@ def _sensors(sc):
 
 
 def run(sc, *, keep=False):
-    """Run one Scenario; never raises for what the run itself does (bad Scenario fields do raise).
-    keep: also return the plant and keeper in the Outcome (at their final state)."""
+    """Run one Scenario into an Outcome; never raises for what the Scenario holds: a Plant or keeper
+    that cannot be built from it, a run that fails or diverges, a pilot or current that raises are all
+    an Outcome with the error (only KeyboardInterrupt and other non-``Exception`` signals pass).
+    keep: also return the plant and keeper in the Outcome (at their final state; None if not built)."""
     from ..plant import SimulationDiverged
+    if not isinstance(sc, Scenario):
+        raise ValueError(f"run: need a urvm_mj.loop.Scenario, got {type(sc).__name__} {sc!r}")
     t0 = time.perf_counter()
-    plant, keeper = build(sc)
+    plant = keeper = None
     try:
+        plant, keeper = build(sc)
         series = closed_loop(plant, sc.duration, sc.tau, keeper=keeper, current_known=sc.current_known,
                              record_every=sc.record_every, series=sc.series, backend=sc.backend,
                              sensors=_sensors(sc))
@@ -162,13 +225,19 @@ def run(sc, *, keep=False):
 
 
 def run_many(scenarios, threads=None, *, callback=None):
-    """Outcomes of ``scenarios`` in their order, run on ``threads`` threads (default: one per core).
-    callback(i, outcome) is called as each finishes (from the worker thread)."""
+    """Outcomes of ``scenarios`` in their order, run on ``threads`` threads (default: one per core; a
+    whole number >= 1, True refused). callback(i, outcome) is called as each finishes (from the worker
+    thread). Every Scenario gives an Outcome (``run``): none can abort the batch."""
     scenarios = list(scenarios)
+    for i, sc in enumerate(scenarios):
+        if not isinstance(sc, Scenario):
+            raise ValueError(f"run_many: scenarios[{i}] must be a urvm_mj.loop.Scenario, got "
+                             f"{type(sc).__name__} {sc!r}")
     if threads is None:
         threads = os.cpu_count() or 1
-    if not (isinstance(threads, int) and threads >= 1):
-        raise ValueError(f"run_many: threads must be a whole number >= 1, got {threads!r}")
+    threads = checks.count(threads, "run_many: threads", minimum=1)
+    if callback is not None and not callable(callback):
+        raise ValueError(f"run_many: callback must be callable (i, outcome) or None, got {callback!r}")
 
     def one(i):
         o = run(scenarios[i])

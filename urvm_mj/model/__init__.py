@@ -20,6 +20,7 @@ from .description import (
     CylinderDrag,
     Hydro,
     Link,
+    Payload,
     Thruster,
     Vehicle,
     dh_links,
@@ -29,7 +30,7 @@ from .kinematics import end_effector, frames, hydrodynamic_bias, kinematics
 from .model import Data, Model
 from .rnea import InverseDynamics, rnea
 
-__all__ = ["URVM", "Vehicle", "Link", "Thruster", "Hydro", "BoxDrag", "CylinderDrag", "dh_links",
+__all__ = ["URVM", "Vehicle", "Link", "Payload", "Thruster", "Hydro", "BoxDrag", "CylinderDrag", "dh_links",
            "inertia_matrix", "JOINT_TYPES", "Model", "Data", "aba", "ForwardDynamics", "rnea",
            "InverseDynamics", "crba", "dense_forward_dynamics", "kinematics", "frames", "end_effector",
            "hydrodynamic_bias", "ArticulatedBodyModel"]

@@ -18,6 +18,8 @@ Conventions (the same as the plant and its MJCF, ``mjcf_read.py``):
   mass and centre of buoyancy (body frame), drag geometry (a box centred on and aligned with the
   body frame, or a cylinder) and coefficients; ``hydro=None`` means the body feels no fluid.
   These classes are the plant's too (``urvm_mj.plant.annotations``).
+- Payloads: rigid loads welded to a body (``Payload``, ``URVM.with_payload``), in their own frame
+  placed in that body's; they add no body index and no state (``Model`` merges them).
 - Thrusters: on the vehicle; position about the vehicle CoM and unit direction, vehicle body
   frame; Healey parameters (Appendix E.3).
 """
@@ -309,6 +311,71 @@ class Thruster:
         self.params.validate(f"thruster {self.name!r}")
 
 
+@dataclass(frozen=True, eq=False)
+class Payload:
+    """A rigid load welded to a body of the URVM (what the arm holds; thesis 7.3). It moves with
+    that body and enters every algorithm exactly as a jointless child body would: its rigid
+    inertia and added mass are transformed to the body's frame and added to the body's, its
+    buoyancy merged with the body's, its drag evaluated in its own frame and added (``Model``).
+
+    Its frame sits at ``pos`` with orientation ``quat`` ([w x y z]) in the frame of body ``body``
+    (0 = the vehicle, k = links[k - 1], -1 = the last link); with the defaults it is that body's
+    frame. ``com`` and ``inertia`` (about the CoM), and ``hydro`` (added mass at the payload frame
+    origin, displaced mass, centre of buoyancy, drag on a box centred on and aligned with the
+    payload frame or a cylinder) are in the payload frame, as for any body (module docstring).
+    ``URVM.with_payload(body, payload)`` attaches one; ``Payload.sphere`` builds a solid sphere.
+    """
+
+    mass: float
+    com: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    inertia: np.ndarray = field(default_factory=lambda: np.full(3, 1e-3))
+    hydro: Optional[Hydro] = None
+    pos: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    quat: np.ndarray = field(default_factory=lambda: np.array([1.0, 0, 0, 0]))
+    name: str = "payload"
+    body: int = -1
+
+    def __post_init__(self):
+        _body_fields(self, "payload")
+        where = f"payload {self.name!r}"
+        object.__setattr__(self, "pos", _vec(self.pos, 3, f"{where}: pos"))
+        object.__setattr__(self, "quat", _quat(self.quat, f"{where}: quat"))
+        if not isinstance(self.body, (int, np.integer)) or isinstance(self.body, bool) or self.body < -1:
+            raise ValueError(f"{where}: body must be a body index >= 0 or -1 (the last link), "
+                             f"got {self.body!r}")
+
+    @property
+    def rotation(self):
+        """Orientation of the payload frame in its body's frame."""
+        return rotation_of_quat(self.quat)
+
+    @property
+    def wet_mass(self):
+        """m - m_f: what the load weighs in water divided by g (kg; negative if it floats)."""
+        return self.mass - (0.0 if self.hydro is None else self.hydro.displaced_mass)
+
+    @classmethod
+    def sphere(cls, mass, radius, *, fluid_density=998.0, drag_coef=0.47, added_mass_coef=0.5,
+               pos=(0.0, 0.0, 0.0), name="payload", body=-1):
+        """A solid homogeneous sphere centred at ``pos``: inertia 2/5 m r^2, displaced mass
+        rho 4/3 pi r^3 with the centre of buoyancy at the centre, added mass
+        ``added_mass_coef`` rho V on each translation (0.5: potential flow), no rotational added
+        mass or drag, and quadratic drag -1/2 rho C_d pi r^2 |v| v written as a ``BoxDrag`` with
+        the same area and coefficient on the three axes (``box_drag`` then is exactly the
+        sphere's law: -1/2 rho A C v_j |v|)."""
+        r = _scalar(radius, "Payload.sphere(radius)", positive=True)
+        m = _scalar(mass, "Payload.sphere(mass)", positive=True)
+        rho = _scalar(fluid_density, "Payload.sphere(fluid_density)", nonneg=True)
+        cd = _scalar(drag_coef, "Payload.sphere(drag_coef)", nonneg=True)
+        ca = _scalar(added_mass_coef, "Payload.sphere(added_mass_coef)", nonneg=True)
+        mf = rho * 4.0 / 3.0 * np.pi * r**3
+        drag = BoxDrag(size=np.full(3, 2 * r), area=np.full(3, np.pi * r * r), coef=np.full(3, cd),
+                       rot_coef=np.zeros((3, 3)))
+        hydro = Hydro(added_mass=[ca * mf] * 3 + [0.0] * 3, displaced_mass=mf,
+                      buoyancy_center=np.zeros(3), drag=drag)
+        return cls(mass=m, inertia=np.full(3, 0.4 * m * r * r), hydro=hydro, pos=pos, name=name, body=body)
+
+
 def dh_rows(dh):
     table = np.asarray(dh, dtype=float)
     if table.ndim != 2 or table.shape[1] != 4:
@@ -368,7 +435,8 @@ def _thesis():
 class URVM:
     """A complete URVM description. Build with ``URVM.from_mjcf(...)``, ``URVM.thesis()``,
     ``URVM.serial_chain(n)``, ``URVM.from_dh(...)`` or directly; derive with ``.estimated(...)``,
-    ``.dry()``; write with ``.to_mjcf()``."""
+    ``.dry()``, ``.with_payload(body, Payload(...))``, ``.without_payloads()``; write with
+    ``.to_mjcf()``."""
 
     vehicle: Vehicle
     links: tuple = ()
@@ -380,6 +448,7 @@ class URVM:
     added_mass_coriolis: bool = True  # False: -C_A(nu_r) nu_r dropped (estimated model)
     name: str = "urvm"
     end_effector_body: int = -1  # body index (0 = vehicle); -1: the last link
+    payloads: tuple = ()  # Payloads welded to bodies (with_payload); each one's .body is resolved
 
     def __post_init__(self):
         if not isinstance(self.vehicle, Vehicle):
@@ -430,6 +499,26 @@ class URVM:
         object.__setattr__(self, "density", _scalar(self.density, "URVM.density", nonneg=True))
         object.__setattr__(self, "gravity", _scalar(self.gravity, "URVM.gravity"))
         _check_name(self.name, "URVM")
+        self._check_payloads(names, nb)
+
+    def _check_payloads(self, body_names, nb):
+        out = []
+        for i, p in enumerate(tuple(self.payloads)):
+            if not isinstance(p, Payload):
+                raise ValueError(f"URVM.payloads[{i}] must be a Payload, got {type(p).__name__}")
+            b = nb - 1 if p.body == -1 else int(p.body)
+            if p.body == -1 and nb == 1:
+                raise ValueError(f"payload {p.name!r}: body -1 means the last link, but there are no links "
+                                 f"(attach it to the vehicle with body 0)")
+            if not 0 <= b < nb:
+                raise ValueError(f"payload {p.name!r}: body {p.body} is not a body index in [0, {nb - 1}]")
+            out.append(p if p.body == b else replace(p, body=b))
+        names = body_names + [p.name for p in out]
+        dup = sorted({n for n in names if names.count(n) > 1})
+        if dup:
+            raise ValueError(f"URVM: payload names must differ from each other and from the bodies' "
+                             f"(they name MJCF bodies), repeated: {dup}")
+        object.__setattr__(self, "payloads", tuple(out))
 
     # -- queries ----------------------------------------------------------------------------
     @property
@@ -529,11 +618,43 @@ class URVM:
         kw.update(overrides)
         return cls.from_dh(dh, joint_types, end_effector=(L, 0, 0) if n else None, **kw)
 
+    def body_index(self, body):
+        """The index of a body given by index (0 = vehicle, -1 = the last link) or by name."""
+        nb = len(self.links) + 1
+        if isinstance(body, str):
+            names = [b.name for b in self.bodies]
+            if body not in names:
+                raise ValueError(f"no body named {body!r}; bodies: {names}")
+            return names.index(body)
+        if not isinstance(body, (int, np.integer)) or isinstance(body, bool) or not -1 <= body < nb:
+            raise ValueError(f"body must be a name or an index in [0, {nb - 1}] or -1 (the last link), "
+                             f"got {body!r}")
+        if body == -1 and nb == 1:
+            raise ValueError("body -1 means the last link, but this URVM has no links")
+        return nb - 1 if body == -1 else int(body)
+
+    def payloads_of(self, body):
+        """The payloads welded to ``body`` (index or name)."""
+        b = self.body_index(body)
+        return tuple(p for p in self.payloads if p.body == b)
+
     # -- derived descriptions ---------------------------------------------------------------
+    def with_payload(self, body, payload):
+        """A new description with ``payload`` welded to ``body`` (index, -1 = the last link, or
+        name); this one is unchanged (descriptions are immutable)."""
+        if not isinstance(payload, Payload):
+            raise ValueError(f"with_payload needs a Payload, got {type(payload).__name__}")
+        return replace(self, payloads=self.payloads + (replace(payload, body=self.body_index(body)),))
+
+    def without_payloads(self):
+        """The same URVM holding nothing (a payload-blind controller's model)."""
+        return replace(self, payloads=())
+
     def _map_hydro(self, fn):
         v = replace(self.vehicle, hydro=None if self.vehicle.hydro is None else fn(self.vehicle.hydro))
         links = tuple(replace(l, hydro=None if l.hydro is None else fn(l.hydro)) for l in self.links)
-        return replace(self, vehicle=v, links=links)
+        loads = tuple(replace(p, hydro=None if p.hydro is None else fn(p.hydro)) for p in self.payloads)
+        return replace(self, vehicle=v, links=links, payloads=loads)
 
     def estimated(self, scale=1.6, added_mass_coriolis=False, thrusters=False):
         """A controller's estimate of this system: added-mass and drag coefficients times ``scale``

@@ -51,12 +51,13 @@ def hydrodynamic_bias(model, i, v, g, v_f, a_f):
     beta -= MA @ relative_acceleration_bias(v[3:], v_f, a_f)      # eq 4.18, current terms
     if model.coriolis:
         beta += coriolis_wrench(MA, nu_r)                         # eq 4.18, -C_A(nu_r) nu_r
-    d = h.drag
-    if d is not None:                                             # eq 4.8-4.11
-        if model.box_drag[i]:
-            beta += box_drag(nu_r, d.size, d.area, d.coef, d.rot_coef, model.rho)
+    for X, d, box in model.drag_parts[i]:                         # eq 4.8-4.11
+        nr = nu_r if X is None else X @ nu_r                      # a payload's drag in its own frame
+        if box:
+            w = box_drag(nr, d.size, d.area, d.coef, d.rot_coef, model.rho)
         else:
-            beta += cylinder_drag(nu_r, d.center, d.axis, d.half_length, d.radius, d.coef, model.rho)
+            w = cylinder_drag(nr, d.center, d.axis, d.half_length, d.radius, d.coef, model.rho)
+        beta += w if X is None else X.T @ w
     beta += buoyancy_wrench(h.displaced_mass, h.buoyancy_center, a_f, g)   # eq 4.12-4.13
     return beta
 

@@ -21,6 +21,8 @@ direction through any anchor. Names (README "Annotating your own vehicle"), in `
 Thrusters are the actuators with dyntype="user", actdim="2" and a site transmission; the site is
 on the vehicle and the thrust pushes along the actuator gear (in the site frame).
 Every body of the model except the world must carry added_mass and displaced_mass (or dry).
+A body of the vehicle's tree without a joint and without children is a payload welded to its
+parent (``Payload``, ``URVM.payloads``), annotated like any body; ``URVM.to_mjcf`` writes payloads so.
 
 The vehicle is the body below the world with a free joint (without one: welded, thesis 5.3.2).
 When several bodies qualify, it is the one carrying the thrusters or the arm; if that does not
@@ -37,7 +39,17 @@ import numpy as np
 
 from ..hydro import added_mass_matrix
 from ..thrusters import HealeyParams
-from .description import URVM, BoxDrag, CylinderDrag, Hydro, Link, Thruster, Vehicle, rotation_of_quat
+from .description import (
+    URVM,
+    BoxDrag,
+    CylinderDrag,
+    Hydro,
+    Link,
+    Payload,
+    Thruster,
+    Vehicle,
+    rotation_of_quat,
+)
 
 PREFIX = "urvm:"
 NUMERIC_FIELDS = (
@@ -253,7 +265,8 @@ class _Reader:
         return vb
 
     def tree(self, vb):
-        """Link body ids of the vehicle's tree in MuJoCo order (parents first)."""
+        """(link body ids, payload body ids) of the vehicle's tree in MuJoCo order (parents first).
+        A payload is a body without a joint and without children: welded to its parent."""
         m, src = self.m, self.source
         links = [b for b in range(vb + 1, m.nbody) if self._descends(b, vb)]
         inside = set(links) | {vb}
@@ -281,15 +294,18 @@ class _Reader:
                     f"{where}: ref must be 0 (the MJCF frames are the q = 0 configuration), "
                     f"got {m.qpos0[m.jnt_qposadr[j]]}"
                 )
+        parents = set(int(p) for p in m.body_parentid[1:])
+        payloads = [b for b in links if not self._joints(b) and b not in parents]
         for b in links:
             js = self._joints(b)
-            if len(js) != 1:
+            if len(js) != 1 and b not in payloads:
                 raise ValueError(
                     f"{src}: body {self.body_names[b]!r} has {len(js)} joints; every link of the "
                     f"vehicle's tree needs exactly one hinge or slide joint (fuse a rigid attachment "
-                    f"into its parent)"
+                    f"into its parent; a jointless body without children is read as a payload "
+                    f"welded to its parent)"
                 )
-        return links
+        return [b for b in links if b not in payloads], payloads
 
     def joint_passive(self, j):
         """Armature, damping, stiffness and springref of a link joint (MuJoCo applies them; the model
@@ -510,12 +526,12 @@ def read_mjcf(mjcf, source=None) -> URVM:
     r.check_keys()
     density, gravity = r.density(), r.gravity()
     vb = r.vehicle()
-    link_ids = r.tree(vb)
+    link_ids, payload_ids = r.tree(vb)
     r.check_vehicle_joint(vb)
     index = {vb: 0, **{b: k for k, b in enumerate(link_ids, start=1)}}
     hydro = {b: r.hydro(b) for b in range(1, m.nbody)}  # every body is annotated (or dry)
     for b, h in hydro.items():
-        if b not in index and h is not None:
+        if b not in index and b not in payload_ids and h is not None:
             raise ValueError(
                 f"{src}, body {r.body_names[b]!r}: hydrodynamic annotations on a body outside the "
                 f"vehicle's tree (rooted at {r.body_names[vb]!r}); mark it dry"
@@ -524,6 +540,11 @@ def read_mjcf(mjcf, source=None) -> URVM:
     site = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, "end_effector")
     if site >= 0:
         b = int(m.site_bodyid[site])
+        if b in payload_ids:
+            raise ValueError(
+                f"{src}: site 'end_effector' is on body {r.body_names[b]!r}, a payload (a jointless body "
+                f"welded to {r.body_names[m.body_parentid[b]]!r}); put the site on that body"
+            )
         if b not in index:
             raise ValueError(
                 f"{src}: site 'end_effector' is on body {r.body_names[b]!r}, outside the vehicle's tree"
@@ -550,9 +571,15 @@ def read_mjcf(mjcf, source=None) -> URVM:
                     **r.mass_properties(b),
                 )
             )
+        payloads = tuple(
+            Payload(name=r.body_names[b], hydro=hydro[b], pos=m.body_pos[b].copy(),
+                    quat=m.body_quat[b].copy(), body=index[int(m.body_parentid[b])], **r.mass_properties(b))
+            for b in payload_ids
+        )
         return URVM(
             vehicle=vehicle,
             links=tuple(links),
+            payloads=payloads,
             thrusters=r.thrusters(vb),
             end_effector=ee,
             end_effector_body=ee_body,

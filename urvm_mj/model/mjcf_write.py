@@ -67,6 +67,19 @@ class _Writer:
             return [f'{indent}<site name="end_effector" pos="{_f(d.end_effector)}" group="0" size="0.015"/>']
         return []
 
+    def _payloads(self, k, indent):
+        """The payloads of body k as welded (jointless) child bodies, which mjcf_read reads back."""
+        lines = []
+        for p in self.d.payloads_of(k) if self.d.payloads else ():
+            lines += [
+                f'{indent}<body name="{p.name}" pos="{_f(p.pos)}" quat="{_f(p.quat)}">',
+                f"{indent}  {_inertial(p)}",
+                f"{indent}  {_geom(p.name, p.hydro, '0.9 0.3 0.2 1')}",
+                f"{indent}</body>",
+            ]
+            self._hydro(p.name, p.hydro)
+        return lines
+
     def _body(self, k, indent):
         link = self.d.links[k - 1]
         kind = "hinge" if link.joint == "revolute" else "slide"
@@ -79,6 +92,7 @@ class _Writer:
         ]
         self._hydro(link.name, link.hydro)
         lines += self._end_effector(k, indent + "  ")
+        lines += self._payloads(k, indent + "  ")
         for c in self.children[k]:
             lines += self._body(c, indent + "  ")
         return lines + [f"{indent}</body>"]
@@ -112,6 +126,7 @@ class _Writer:
                 f'    <numeric name="urvm:thruster:{t.name}" data="{_f(t.params.as_vector())}"/>'
             )
         lines += self._end_effector(0, "      ")
+        lines += self._payloads(0, "      ")
         for c in self.children[0]:
             lines += self._body(c, "      ")
         lines += ["    </body>", "  </worldbody>", "  <actuator>"]

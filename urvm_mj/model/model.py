@@ -7,6 +7,8 @@ algorithms work on any kinematic tree. Link i's joint is joint i - 1 of q.
 Spatial vectors in Fossen order (linear first, ``spatial.py``), each in its body's frame.
 """
 import math
+from dataclasses import dataclass
+from typing import Optional
 
 import numpy as np
 
@@ -25,6 +27,9 @@ class Model:
     X_tree: parent-to-child motion transform at q = 0; I: rigid spatial inertias at the body
     origins; IH = I + I^A (eq 4.20); hydro: the bodies' Hydro (or None);
     Lambda: the thruster map (eq 4.46, about the CoM); fixed_base: the vehicle welded (5.3.2).
+    Payloads (``URVM.payloads``) are merged into the body they are welded to (``merge_payloads``):
+    I, IH and hydro are then the body's and its payloads' together; drag_parts lists every drag
+    law a body feels, (X body-to-part motion transform or None, drag, is_box).
     """
 
     def __init__(self, desc: URVM, fixed_base=False):
@@ -43,6 +48,9 @@ class Model:
         # -- inertias (eq 3.18, 4.20) --
         self.I = [rigid_inertia(b.mass, b.com, b.inertia) for b in bodies]
         self.hydro = [b.hydro for b in bodies]
+        self.drag_parts = [() if h is None or h.drag is None
+                           else ((None, h.drag, isinstance(h.drag, BoxDrag)),) for h in self.hydro]
+        merge_payloads(desc, self.I, self.hydro, self.drag_parts)
         self.IH = [I + h.added_mass if h is not None else I.copy() for I, h in zip(self.I, self.hydro)]
         self.I_lin = [I[:, :3].copy() for I in self.I]       # I [g; 0] = I_lin g: the weight at the origin
         self.box_drag = [h is not None and isinstance(h.drag, BoxDrag) for h in self.hydro]
@@ -91,6 +99,64 @@ class Model:
             self.healey = HealeyParams(*np.array([t.params.as_vector() for t in desc.thrusters]).T)
         self.ee_body = desc.end_effector_body
         self.ee_pos = None if desc.end_effector is None else np.array(desc.end_effector)
+
+
+@dataclass(frozen=True, eq=False)
+class CombinedDrag:
+    """The drag of a body and of the payloads welded to it: ``parts`` as ``Model.drag_parts``.
+    Only the Python model evaluates it (``kinematics.hydrodynamic_bias``); the compiled
+    controller refuses a drag model it does not know, so it refuses this one by name."""
+    parts: tuple
+
+
+@dataclass(frozen=True, eq=False)
+class MergedHydro:
+    """A body's fluid parameters with its payloads': added mass at the body origin (each
+    payload's X^T M_A X added), displaced mass and centre of buoyancy of the union, drag
+    (the body's own, or a ``CombinedDrag`` when a payload has drag)."""
+    added_mass: np.ndarray
+    displaced_mass: float
+    buoyancy_center: np.ndarray
+    drag: Optional[object] = None
+
+
+def merge_payloads(desc, I, hydro, drag_parts):
+    """Merge ``desc.payloads`` into the per-body lists (in place). A payload welded to body b at
+    (R, p) is a rigid part of b: with X = [[R^T, -R^T p~], [0, R^T]] (b to payload, motion),
+    its rigid inertia and its added mass enter at b's origin as X^T I X and X^T M_A X (Featherstone
+    eq 2.66; the added-mass Coriolis -C_A(nu_r) nu_r and the current terms transform the same way,
+    being spatial cross products of nu_r = X^-1 nu_r,payload); buoyancy, m_f (a_f - g) at the
+    centre of buoyancy, adds as one displaced mass at the displaced-mass-weighted centre; drag
+    is evaluated in the payload's frame at X nu_r and returned as X^T f (``hydrodynamic_bias``)."""
+    for b in range(len(I)):
+        loads = [p for p in desc.payloads if p.body == b]
+        if not loads:
+            continue
+        h0 = hydro[b]
+        MA = np.zeros((6, 6)) if h0 is None else np.array(h0.added_mass, dtype=float)
+        mf = 0.0 if h0 is None else h0.displaced_mass
+        first = np.zeros(3) if h0 is None else mf * np.asarray(h0.buoyancy_center)
+        parts = list(drag_parts[b])
+        wet = h0 is not None
+        for p in loads:
+            R = p.rotation
+            X = motion_transform(R.T, p.pos)
+            I[b] = I[b] + X.T @ rigid_inertia(p.mass, p.com, p.inertia) @ X
+            if p.hydro is None:
+                continue
+            wet = True
+            MA = MA + X.T @ p.hydro.added_mass @ X
+            mf += p.hydro.displaced_mass
+            first = first + p.hydro.displaced_mass * (p.pos + R @ p.hydro.buoyancy_center)
+            if p.hydro.drag is not None:
+                parts.append((X, p.hydro.drag, isinstance(p.hydro.drag, BoxDrag)))
+        if not wet:
+            continue
+        cb = first / mf if mf > 0 else (np.zeros(3) if h0 is None else np.asarray(h0.buoyancy_center))
+        own = None if h0 is None else h0.drag
+        drag = own if len(parts) == len(drag_parts[b]) else CombinedDrag(tuple(parts))
+        hydro[b] = MergedHydro(added_mass=0.5 * (MA + MA.T), displaced_mass=mf, buoyancy_center=cb, drag=drag)
+        drag_parts[b] = tuple(parts)
 
 
 class Data:

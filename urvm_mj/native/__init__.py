@@ -26,6 +26,7 @@ import ctypes
 import glob
 import os
 import threading
+import time
 
 import mujoco
 import numpy as np
@@ -364,22 +365,41 @@ def get_wrench(m, d):
     return d.plugin_state[s.start:s.start + 6].copy()
 
 
-_CHUNK = 1 << 30   # steps per C call: n is a C int there
+_CHUNK = 1 << 30   # steps per C call at most: n is a C int there
+SLICE_SECONDS = 0.05   # about how long one foreign call of a long run keeps Python waiting
+FIRST_SLICE = 64     # steps a run takes in one call without timing it
+
+
+def slices(n, first=FIRST_SLICE):
+    """Step counts summing to ``n``, for a long run made of several foreign calls: each call returns
+    to Python after about ``SLICE_SECONDS`` (the rate measured on the calls before), so a signal
+    (Ctrl-C: KeyboardInterrupt) is handled within a second, whatever the model's cost per step.
+    Splitting changes no result: the compiled steps carry nothing from one call to the next
+    (tests/plant/test_signals.py, tests/loop/test_native_objects.py check the bits). The caller
+    may stop early (a failed step)."""
+    done, size = 0, max(1, int(first))
+    while done < n:
+        k = min(size, n - done, _CHUNK)
+        t0 = time.perf_counter()
+        yield k
+        dt = time.perf_counter() - t0
+        done += k
+        grown = size * 8                 # never more than 8x at once: the first calls may be atypical
+        size = max(1, int(min(grown, k * SLICE_SECONDS / dt))) if dt > 0 else grown
 
 
 def step_n(m, d, n):
-    """``n`` mj_step calls in C (no Python per step). Stops at the first step whose accelerations
-    or state are not finite (or beyond ``state_bound()``), restores the state before it, and returns
-    the number of good steps (``n`` when all were). If d's current function raised during a step,
-    that step is undone the same way and the exception is raised here. Only for models whose
-    callbacks are all native."""
+    """``n`` mj_step calls in C (no Python per step), in ``slices`` so that Ctrl-C is handled. Stops
+    at the first step whose accelerations or state are not finite (or beyond ``state_bound()``),
+    restores the state before it, and returns the number of good steps (``n`` when all were). If
+    d's current function raised during a step, that step is undone the same way and the exception
+    is raised here. Only for models whose callbacks are all native."""
     from ..checks import count
     n = count(n, "step_n: n (number of steps)", minimum=1)
     lib = load()
     why = ctypes.c_int(0)
     done = 0
-    while done < n:
-        chunk = min(n - done, _CHUNK)
+    for chunk in slices(n):
         k = lib.urvm_step_n(ctypes.c_void_p(m._address), ctypes.c_void_p(d._address), chunk,
                             ctypes.byref(why))
         if k < 0:

@@ -1,4 +1,6 @@
 """The MuJoCo-hosted URVM plant: MJCF model + hydrodynamic layer + Healey thrusters."""
+from .options import MJCFOptionOverridden
 from .plant import Plant, SimulationDiverged
+from .threads import ConcurrentUse
 
-__all__ = ["Plant", "SimulationDiverged"]
+__all__ = ["ConcurrentUse", "MJCFOptionOverridden", "Plant", "SimulationDiverged"]

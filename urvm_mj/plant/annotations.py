@@ -80,10 +80,12 @@ def parse(m: mujoco.MjModel, source: str = "MJCF") -> HydroSpec:
     """Validate the annotations of a compiled model (errors name body, field and value) and bind
     its description to the model's ids."""
     desc = read_mjcf(m, source)
-    body = {b.name: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, b.name) for b in desc.bodies}
+    # a payload (a jointless body welded to a link) is a wet body of its own in MuJoCo's tree
+    wet = tuple(desc.bodies) + tuple(desc.payloads)
+    body = {b.name: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, b.name) for b in wet}
     bodies = tuple(
         BodyHydro(name=b.name, body_id=body[b.name], hydro=b.hydro)
-        for b in desc.bodies
+        for b in wet
         if b.hydro is not None
     )
     acts = {mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_ACTUATOR, a): a for a in thruster_actuators(m)}

@@ -29,19 +29,14 @@ from ..model.spatial import rigid_inertia as spatial_inertia
 from ..spatial3 import cross
 from ..state import State, euler_to_quat, free_joint_to_fossen, quat_to_rotation
 from ..thrusters import thruster_map
-from . import backends
+from . import backends, options
 from .annotations import parse
 from .model_io import compile_spec, keep_full_mass_matrix, load_spec, weld_vehicle
-
-INTEGRATORS = {"rk4": mujoco.mjtIntegrator.mjINT_RK4, "euler": mujoco.mjtIntegrator.mjINT_EULER,
-               "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST}
-
+from .options import INTEGRATORS, MAX_TIMESTEP, MJCFOptionOverridden  # noqa: F401 - their public home
+from .threads import OneThread, exclusive
 
 STATE_BOUND = checks.STATE_BOUND   # a qpos / qvel / act entry beyond it is a divergence
 FULL_STATE = mujoco.mjtState.mjSTATE_INTEGRATION
-# the longest time step a Plant takes (s): 1e300 is "positive", but no integrator steps this model
-# that far in one go (already at 1 s the first steps diverge)
-MAX_TIMESTEP = 1.0
 
 
 class SimulationDiverged(RuntimeError):
@@ -133,20 +128,28 @@ class Plant:
     threads at once, beside ``mujoco.rollout`` batches and compilations (MuJoCo's process-global
     callbacks are routed by model, ``urvm_mj.plant.dispatch``), each bit-identical to a serial run.
     One Plant is not shareable: like its MjData, it belongs to one thread at a time (its state,
-    inputs and scratch change in every call). Without the native library the Python backend's
-    Plants take turns under one process lock.
+    inputs and scratch change in every call); a call while another thread is inside one on the same
+    Plant (stepping, setting, evaluating, copying) raises ``ConcurrentUse`` naming it
+    (``urvm_mj.plant.threads``). Without the native library the Python backend's Plants take turns
+    under one process lock.
+
+    ``integrator`` ("rk4", "euler", "implicitfast") and ``timestep`` (s): None (the default) takes
+    the MJCF's ``<option>`` value when it writes one, else RK4 and 1 ms; a value given replaces the
+    MJCF's, with an ``MJCFOptionOverridden`` warning when it differs (``urvm_mj.plant.options``).
+
+    Ctrl-C: ``step(n)`` returns to Python at least every ~0.05 s of stepping, so a KeyboardInterrupt
+    takes effect within a second; the plant is then at the state after its last whole step.
     """
 
     def __init__(self, mjcf=None, *, fixed_base=False, added_mass=True, drag=True, buoyancy=True,
-                 thrusters=True, gravity=True, integrator="rk4", timestep=0.001, current=None,
+                 thrusters=True, gravity=True, integrator=None, timestep=None, current=None,
                  backend=None):
-        if not isinstance(integrator, str) or integrator not in INTEGRATORS:
-            raise ValueError(f"integrator must be one of {sorted(INTEGRATORS)}, got {integrator!r}")
-        timestep = checks.scalar(timestep, "timestep (s)", positive=True)
-        if timestep > MAX_TIMESTEP:
-            raise ValueError(f"timestep (s) must be <= {MAX_TIMESTEP:g} s, got {timestep!r} (the thruster "
-                             f"dynamics act within milliseconds; the thesis' runs use 1 ms)")
+        if integrator is not None:      # the caller's values checked before any file is read
+            options.check_integrator(integrator)
+        if timestep is not None:
+            timestep = options.check_timestep(timestep)
         spec, source = load_spec(mjcf)
+        integrator, timestep = options.resolve(spec, mjcf, source, integrator=integrator, timestep=timestep)
         if fixed_base:
             weld_vehicle(spec, source)
         # backend: "native" (urvm.hydro MuJoCo plugin, default when built) or "python" (layer.py)
@@ -166,15 +169,16 @@ class Plant:
         self.set_current(current)
         self._forward()
 
-    def _build(self, m, source, options, hydro=None):
+    def _build(self, m, source, opts, hydro=None):
         """The Plant around its compiled model ``m`` (which it owns from here on); ``hydro``: its
         parsed annotations when known (an exact copy of a model parses to the same frozen HydroSpec)."""
-        self._options = options
+        self._guard = OneThread("Plant")
+        self._options = opts
         self.source = source
-        self.fixed_base = options["fixed_base"]
-        self.integrator = options["integrator"]
-        self.backend = options["backend"]
-        flags = {k: options[k] for k in ("added_mass", "drag", "buoyancy", "thrusters")}
+        self.fixed_base = opts["fixed_base"]
+        self.integrator = opts["integrator"]
+        self.backend = opts["backend"]
+        flags = {k: opts[k] for k in ("added_mass", "drag", "buoyancy", "thrusters")}
         self.hydro = parse(m, source) if hydro is None else hydro
         self.model = m
         self.data = mujoco.MjData(m)
@@ -203,6 +207,7 @@ class Plant:
     # The copy is built around an exact copy of the compiled model (MuJoCo's binary model format
     # for a pickle, mj_copyModel for a copy): re-reading the MJCF would not be exact (MjSpec.to_xml
     # writes 6 digits) and the file may have changed. Then the full state is copied.
+    @exclusive
     def _snapshot(self, portable, memo=None):
         full = np.empty(self._nfull)
         mujoco.mj_getState(self.model, self.data, full, FULL_STATE)
@@ -286,6 +291,12 @@ class Plant:
                                 doc="``data.act`` address of each thruster's [Omega, u_a] pair; read-only.")
 
     @property
+    def guard(self):
+        """The Plant's one-thread guard (``urvm_mj.plant.threads.OneThread``): code that runs MuJoCo
+        on ``model`` / ``data`` itself (the compiled loop, the env's physics) holds it meanwhile."""
+        return self._guard
+
+    @property
     def timestep(self):
         return float(self.model.opt.timestep)
 
@@ -316,6 +327,7 @@ class Plant:
         return State(t=d.time, eta=eta, nu=nu, q=d.qpos[self._q_adr], qd=d.qvel[self._v_adr],
                      omega=d.act[self._thr_adr], ua=d.act[self._thr_adr + 1])
 
+    @exclusive
     def set_state(self, state=None, *, t=None, eta=None, nu=None, q=None, qd=None, omega=None, ua=None):
         """Set any subset of the state (or a whole ``State``); the rest is kept."""
         if state is not None:
@@ -374,6 +386,7 @@ class Plant:
         if "ua" in vals:
             d.act[self._thr_adr + 1] = vals["ua"]
 
+    @exclusive
     def reset(self):
         """Back to the model's reference state at t = 0 with zero inputs (the external wrench too);
         the current is kept as configured."""
@@ -384,6 +397,7 @@ class Plant:
         self.layer.wrench = self._inputs[2]
         self._forward()
 
+    @exclusive
     def _forward(self):
         """mj_forward in the layer's callbacks block, which raises what user code raised inside;
         SimulationDiverged if the derivatives it gives are not finite (no silent NaN)."""
@@ -420,6 +434,7 @@ class Plant:
         """(tau, voltage, wrench) of the last step / forward / accelerations call."""
         return self._inputs
 
+    @exclusive
     def hold_inputs(self, tau, voltage, wrench=None):
         """Record (tau, voltage, wrench) as the inputs the last step held, for code that stepped this
         plant's MjData itself with them (the compiled loop): no evaluation and no checks, the caller
@@ -427,6 +442,7 @@ class Plant:
         self._inputs = (np.asarray(tau, dtype=float), np.asarray(voltage, dtype=float),
                         np.zeros(6) if wrench is None else np.asarray(wrench, dtype=float))
 
+    @exclusive
     def set_current(self, current):
         """A constant world-frame velocity, a ``urvm_mj.hydro.Current`` or ``fn(t) -> (v_f, a_f)``.
 
@@ -457,6 +473,7 @@ class Plant:
         self.layer.wrench = wrench
         self._inputs = (tau, voltage, wrench)
 
+    @exclusive
     def step(self, tau=None, voltage=None, wrench=None, n=1):
         """Advance n steps holding the inputs (zero where None); returns the new State.
 
@@ -474,6 +491,11 @@ class Plant:
                 try:
                     with self.layer.callbacks():
                         good = self.layer.step_n(m, d, n)   # the n steps in C; stops at a bad one, undoes it
+                except KeyboardInterrupt as e:     # between two slices of the steps, or in a current function
+                    self._refresh()
+                    e.add_note(f"Plant.step: interrupted; the plant is at t = {d.time!r} s, the state after "
+                               f"its last whole step")
+                    raise
                 except BaseException as e:
                     self._undone(e)
                     raise
@@ -506,11 +528,13 @@ class Plant:
                 self._refresh()
                 raise SimulationDiverged(t_bad, self.state, self._why_bad())
 
+    @exclusive
     def forward(self, tau=None, voltage=None, wrench=None):
         """Evaluate MuJoCo's forward dynamics at the current state with these inputs (no advance)."""
         self._apply_inputs(tau, voltage, wrench)
         self._forward()
 
+    @exclusive
     def accelerations(self, tau=None, voltage=None, wrench=None) -> Accelerations:
         """nu_dot, qdd, omega_dot, ua_dot at the current state without advancing."""
         self.forward(tau, voltage, wrench)
@@ -538,6 +562,7 @@ class Plant:
         """Per-thruster thrust (N) at the current state (the actuator forces MuJoCo applies)."""
         return self.data.actuator_force[self._thr_act].copy()
 
+    @exclusive
     def kinetic_energy(self):
         """1/2 sum_i (nu_i^T M_RB,i nu_i + nu_r,i^T M_A,i nu_r,i): rigid plus added mass relative to
         the water."""
@@ -557,6 +582,7 @@ class Plant:
     def _body_acc(self, b, R, J, nu):
         return J @ self.data.qacc + self.layer.body_bias(self.model, self.data, b, R, nu)
 
+    @exclusive
     def hydro_wrenches(self, *, evaluate=True):
         """{body: {"added_mass", "drag", "buoyancy"}: body-frame wrench at the body origin} at the
         current state and last inputs; "added_mass" includes its acceleration term -M_A nu_dot.
@@ -576,6 +602,7 @@ class Plant:
             out[bh.name] = terms
         return out
 
+    @exclusive
     def coupling_wrench(self, *, evaluate=True):
         """The wrench the arm exerts on the vehicle (eq 3.46-3.49): body frame, at the vehicle CoM,
         Fossen order, at the current state and last inputs. Computed as minus the Newton-Euler

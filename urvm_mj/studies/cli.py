@@ -1,5 +1,6 @@
 """``urvm-mj study list | run | replay``: the subcommand's parser and its actions (exit codes 0 done,
-2 bad option / unknown study / folder in the way, 3 replayed metrics differ, 130 interrupted)."""
+1 a file could not be written during the run, 2 bad option / unknown study / folder in the way or
+unwritable / damaged file / Ray unreachable, 3 replayed metrics differ, 130 interrupted)."""
 import argparse
 import json
 import sys
@@ -36,6 +37,7 @@ def add_parser(sub):
     rp.add_argument("--out", required=True, metavar="DIR2")
     rp.add_argument("--rerun", choices=["save", "none"], default="save",
                     help="also write recording.rrd (default) or not")
+    rp.add_argument("--overwrite", action="store_true", help="replace an existing DIR2/NAME-ID")
     return p
 
 
@@ -60,9 +62,8 @@ def main(args, record=None):
             head.update({k: v for k, v in summ.get("summary", {}).items() if not isinstance(v, dict)})
             print(json.dumps(head, indent=2, allow_nan=True))
             return 0
-        dest, result, identical = replay(args.folder, args.id, args.out)
-        if args.rerun == "save" and record is not None:
-            record(result, dest / "recording.rrd")
+        dest, result, identical = replay(args.folder, args.id, args.out, overwrite=args.overwrite,
+                                         record=record if args.rerun == "save" else None)
         print(f"{args.id}: replayed into {dest}; metrics {'identical to' if identical else 'DIFFER from'} "
               f"the stored row")
         return 0 if identical else 3
@@ -72,3 +73,6 @@ def main(args, record=None):
     except (StudyError, ValueError) as e:
         print(f"urvm-mj study: {e}", file=sys.stderr)
         return 2
+    except OSError as e:      # a file that failed while the run wrote it (disk full, removed folder)
+        print(f"urvm-mj study: {e}", file=sys.stderr)
+        return 1

@@ -8,18 +8,26 @@ Ray (optional: ``pip install 'urvm-mj[ray]'``): ``address="auto"`` starts a loca
 ``--ray HOST:PORT``). A task whose worker process dies is run again by Ray (``max_retries``), and
 since a row is its sample's alone, a retried chunk gives the same rows.
 """
+import itertools
 import os
+import socket
 import sys
 import time
 
 from .study import StudyError, evaluate
 
 RAY_RETRIES = 4
+RAY_CONNECT_TIMEOUT = 10.0     # s: an explicit --ray ADDRESS must answer within it, or the run is refused
 
 
 def chunks(samples, size):
-    for i in range(0, len(samples), size):
-        yield samples[i:i + size]
+    """Lists of ``size`` items of the iterable ``samples`` (made as they are needed)."""
+    it = iter(samples)
+    while True:
+        part = list(itertools.islice(it, size))
+        if not part:
+            return
+        yield part
 
 
 def default_workers():
@@ -29,7 +37,7 @@ def default_workers():
 def run_local(study, samples, on_rows, workers=None, chunk=None):
     """Chunks of ``chunk`` samples (default 4 per worker) in order, each batched on ``workers`` threads."""
     workers = default_workers() if workers is None else workers
-    chunk = chunk or max(4 * workers, 4)
+    chunk = max(4 * workers, 4) if chunk is None else chunk
     for part in chunks(samples, chunk):
         on_rows(evaluate(study, part, threads=workers))
 
@@ -41,6 +49,68 @@ def _ray():
         raise StudyError("the ray engine needs Ray: pip install 'urvm-mj[ray]' (or: pip install ray)") \
             from None
     return ray
+
+
+def ray_address(address):
+    """(host, port) of an explicit ``--ray`` address ``HOST:PORT`` or ``ray://HOST:PORT`` (IPv6 in
+    brackets), None for "auto"; anything else refused."""
+    if address == "auto":
+        return None
+    if not isinstance(address, str):
+        raise StudyError(f"--ray must be a HOST:PORT address or 'auto', got {type(address).__name__} "
+                         f"{address!r}")
+    rest = address[len("ray://"):] if address.startswith("ray://") else address
+    host, sep, port = rest.rpartition(":")
+    if host.startswith("[") and host.endswith("]"):
+        host = host[1:-1]
+    if not (sep and host and port.isdigit() and 0 < int(port) < 65536) or any(c.isspace() or c in "/[]"
+                                                                                for c in host):
+        raise StudyError(f"--ray {address}: need HOST:PORT (e.g. 10.0.0.5:6379, the head's "
+                         f"`ray start --head --port`), ray://HOST:PORT, or --ray alone for a local Ray")
+    return host, int(port)
+
+
+# the HTTP/2 client preface and an empty SETTINGS frame: a gRPC server (Ray's GCS, the Ray client
+# server) answers with a SETTINGS frame of its own (RFC 9113, 3.4)
+_H2_PREFACE = b"PRI * HTTP/2.0\r\n\r\nSM\r\n\r\n" + bytes((0, 0, 0, 4, 0, 0, 0, 0, 0))
+_H2_SETTINGS = 4
+
+
+def reach_ray(address, timeout=RAY_CONNECT_TIMEOUT):
+    """Refuse, before anything is claimed or run, a Ray that is not installed, or an explicit address
+    where no gRPC server (a Ray head) answers within ``timeout`` s: ``ray.init`` would retry it for
+    ever. (With ``RAY_USE_TLS`` set the address is only connected to: the handshake is TLS's.)"""
+    where = ray_address(address)
+    _ray()
+    if where is None:
+        return
+    grpc = os.environ.get("RAY_USE_TLS", "0").lower() not in ("1", "true")
+    at = f"{where[0]}:{where[1]}"
+    hint = (f"start the head with `ray start --head --port {where[1]}` (its GCS port), or use --ray alone "
+            f"for a local Ray")
+    connected, reply = False, b""
+    try:
+        with socket.create_connection(where, timeout=timeout) as s:
+            connected = True
+            if grpc:
+                s.sendall(_H2_PREFACE)
+                while len(reply) < 9:
+                    more = s.recv(9 - len(reply))
+                    if not more:
+                        break
+                    reply += more
+    except OSError as e:
+        if not connected:
+            why = f"no answer within {timeout:g} s" if isinstance(e, TimeoutError) else \
+                (e.strerror or type(e).__name__)
+            raise StudyError(f"--ray {address}: cannot start or reach Ray (nothing answers at {at}: {why}); "
+                             f"{hint}") from None
+        if not isinstance(e, TimeoutError):
+            raise StudyError(f"--ray {address}: cannot start or reach Ray ({at} closed the connection: "
+                             f"{e.strerror or type(e).__name__}); {hint}") from None
+    if grpc and (len(reply) < 9 or reply[3] != _H2_SETTINGS):
+        raise StudyError(f"--ray {address}: cannot start or reach Ray (something answers at {at}, but no "
+                         f"gRPC server within {timeout:g} s: not a Ray head); {hint}")
 
 
 def _installation():
@@ -94,13 +164,14 @@ def run_ray(study, samples, on_rows, address="auto", workers=None, chunk=None, i
         task = ray.remote(num_cpus=1, max_retries=RAY_RETRIES, retry_exceptions=False)(_chunk_task)
         ref = ray.put(study)
         expected = _installation()
-        todo = list(chunks(samples, chunk or 4))
+        todo = chunks(samples, 4 if chunk is None else chunk)
         limit = in_flight or max(2 * cpus, 2)
         pending = {}
-        while todo or pending:
-            while todo and len(pending) < limit:
-                part = todo.pop(0)
+        part = next(todo, None)
+        while part is not None or pending:
+            while part is not None and len(pending) < limit:
                 pending[task.remote(ref, part, expected)] = part
+                part = next(todo, None)
             ready, _ = ray.wait(list(pending), num_returns=1)
             for r in ready:
                 pending.pop(r)

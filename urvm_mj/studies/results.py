@@ -11,6 +11,11 @@ temporary file, flushed to disk and renamed into place, so a part either exists 
 (Ctrl-C, SIGKILL, a lost machine); ``--resume`` reads the parts present, drops the temporary
 leftovers, and runs only the samples no part holds, so no row is ever written twice.
 ``DIR/NAME/.lock`` (an OS lock, released even if the process dies) keeps two runs out of one folder.
+
+Everything a run needs from the folder is checked when it is claimed, before a sample runs: that
+DIR/NAME and results.parquet take new files, that study.json is readable and the same run, that every
+part is readable, has the study's columns and holds only samples of this run (its indices and seeds)
+-- each refusal names the file. A run that fails before it wrote a part leaves no folder it created.
 """
 import json
 import math
@@ -18,6 +23,8 @@ import os
 import shutil
 from pathlib import Path
 
+from ..experiments.output import OutputError, probe_writable
+from .spaces import sample_seed
 from .study import StudyError
 
 try:
@@ -122,26 +129,40 @@ class Folder:
         self.path = self.out / study.name
         self.parts = self.path / PARTS
         self._fd = None
+        self._made = []         # the folders this run created, innermost last
+        self._written = False
 
     # -- claiming ---------------------------------------------------------------------------
     def __enter__(self):
         if self.out.exists() and not self.out.is_dir():
             raise StudyError(f"--out {self.out} is not a folder")
+        self._made = [p for p in (*reversed(self.path.parents), self.path) if not p.exists()]
         try:
             self.path.mkdir(parents=True, exist_ok=True)
         except OSError as e:
             raise StudyError(f"cannot create {self.path}: {e}") from e
-        self._lock()
         try:
+            self._lock()
             self._prepare()
         except BaseException:
+            self._forget()      # under the lock: no other run can have entered what is removed
             self._unlock()
             raise
         return self
 
-    def __exit__(self, *exc):
+    def __exit__(self, exc_type, exc, tb):
+        if exc_type is not None and not self._written:
+            self._forget()
         self._unlock()
         return False
+
+    def _forget(self):
+        """Remove what this run created when it wrote no part (a folder it found is left as it was);
+        only while it holds the lock (a run refused by the lock may have raced another into a new
+        folder: that one is the other's)."""
+        if not self._made or self._fd is None:
+            return
+        shutil.rmtree(self._made[0], ignore_errors=True)
 
     def _lock(self):
         lock = self.path / ".lock"
@@ -169,7 +190,15 @@ class Folder:
                 "columns": list(self.study.columns)}
 
     def _prepare(self):
+        try:
+            self._prepare_files()
+        except OSError as e:       # a file or folder in DIR/NAME that cannot be read, removed or written
+            where = f" ({e.filename})" if e.filename else ""
+            raise StudyError(f"cannot use {self.path}: {e.strerror or e}{where}") from e
+
+    def _prepare_files(self):
         cfg_path = self.path / "study.json"
+        self._writable(self.path)
         content = [p for p in self.path.iterdir() if p.name != ".lock"]
         if self.mode == "overwrite":
             for p in content:
@@ -182,7 +211,7 @@ class Folder:
             if not cfg_path.is_file():
                 raise StudyError(f"{self.path} is not a study folder (no study.json); choose another --out "
                                  f"or --overwrite")
-            old = json.loads(cfg_path.read_text())
+            old = read_config(self.path)
             new = json.loads(json.dumps(_strict(self._config()), default=_jsonable))
             diff = sorted(k for k in new if old.get(k) != new[k])
             if diff:
@@ -190,20 +219,59 @@ class Folder:
                                  if k in ("study", "seed", "samples", "duration", "format"))
                 raise StudyError(f"--resume: {self.path} holds another run ({what or ', '.join(diff)}); "
                                  f"resume with the same --samples and --seed, or --overwrite")
+        if self.parts.exists() and not self.parts.is_dir():
+            raise StudyError(f"{self.parts} is not a folder; --overwrite to start again, or choose another "
+                             f"--out")
         self.parts.mkdir(exist_ok=True)
+        self._writable(self.parts)
         for p in self.parts.iterdir():          # a part being written when the run was killed
             if p.name.startswith("."):
                 p.unlink()
+        self._check_parts()
         if not cfg_path.is_file():
             write_json(cfg_path, self._config())
+
+    @staticmethod
+    def _writable(folder):
+        try:
+            probe_writable(folder)
+        except OutputError as e:
+            raise StudyError(f"{e}; a study writes its parts, metrics.json and figures there") from None
+
+    def _check_parts(self):
+        """{part: indices} of the parts present, each one readable, with this study's columns and
+        only samples of this run (indices below --samples, their seeds): else an error naming it."""
+        want = schema(self.study)
+        held, where = {}, {}
+        for p in sorted(self.parts.glob("part-*.parquet")):
+            got = _part_schema(p)
+            if not got.equals(want, check_metadata=False):
+                raise StudyError(f"{p} is not a part of this study: its columns differ "
+                                 f"({_schema_diff(got, want)}); remove it, or --overwrite to start again")
+            cols = _read_part(p, columns=["index", "seed"])
+            idx, seeds = cols.column("index").to_pylist(), cols.column("seed").to_pylist()
+            beyond = sorted((i for i in idx if i is None or not 0 <= i < self.samples),
+                            key=lambda i: -1 if i is None else i)
+            if beyond:
+                raise StudyError(f"{p} holds samples beyond the {self.samples} of this run: indices "
+                                 f"{beyond[:10]}; it comes from another run: remove it, or --overwrite")
+            foreign = sorted(i for i, sd in zip(idx, seeds) if sd != sample_seed(self.seed, i))
+            if foreign:
+                raise StudyError(f"{p} holds rows of another study seed (samples {foreign[:10]}); remove it, "
+                                 f"or --overwrite")
+            for i in idx:
+                if i in where:
+                    raise StudyError(f"sample {i} is held twice, by {where[i]} and {p}; remove one of them")
+                where[i] = p
+            held[p] = idx
+        return held
 
     # -- rows -------------------------------------------------------------------------------
     def done(self):
         """The sample indices the parts hold."""
-        _, pq = _pa()
         out = set()
         for p in sorted(self.parts.glob("part-*.parquet")):
-            out.update(pq.read_table(p, columns=["index"]).column("index").to_pylist())
+            out.update(_read_part(p, columns=["index"]).column("index").to_pylist())
         return out
 
     def write_part(self, rows):
@@ -223,19 +291,77 @@ class Folder:
             f.flush()
             os.fsync(f.fileno())
         os.replace(tmp, final)
+        self._written = True
         _fsync_dir(self.parts)
         return final
 
 
-def read_table(folder):
-    """The rows of a study folder (DIR/NAME) as a pyarrow Table sorted by index; an index held twice
-    is an error naming it."""
+def read_config(folder):
+    """study.json of a study folder as a dict, or an error naming the file (missing, damaged, not
+    a study's)."""
+    path = Path(folder) / "study.json"
+    if not path.is_file():
+        raise StudyError(f"{folder} is not a study folder (no study.json)")
+    try:
+        cfg = json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
+        raise StudyError(f"{path} cannot be read ({type(e).__name__}: {e}): the folder is damaged; run the "
+                         f"study again with --overwrite") from None
+    if not isinstance(cfg, dict) or not isinstance(cfg.get("study"), str) or isinstance(
+            cfg.get("seed"), bool) or not isinstance(cfg.get("seed"), int):
+        raise StudyError(f"{path} is not a study's record (needs \"study\" and \"seed\"): the folder is "
+                         f"damaged; run the study again with --overwrite")
+    return cfg
+
+
+def _read_part(path, columns=None):
+    _, pq = _pa()
+    try:
+        return pq.read_table(path, columns=columns)
+    except Exception as e:    # pyarrow's ArrowInvalid, OSError, a missing column: name the file
+        raise StudyError(f"{path} cannot be read as a results part ({type(e).__name__}: {e}); remove it "
+                         f"(--resume runs its samples again)") from None
+
+
+def _part_schema(path):
+    _, pq = _pa()
+    try:
+        return pq.read_schema(path)
+    except Exception as e:
+        raise StudyError(f"{path} cannot be read as a results part ({type(e).__name__}: {e}); remove it "
+                         f"(--resume runs its samples again)") from None
+
+
+def _schema_diff(got, want):
+    g, w = {f.name: f.type for f in got}, {f.name: f.type for f in want}
+    out = []
+    if sorted(set(w) - set(g)):
+        out.append(f"missing {sorted(set(w) - set(g))[:5]}")
+    if sorted(set(g) - set(w)):
+        out.append(f"unknown {sorted(set(g) - set(w))[:5]}")
+    typed = [f"{n}: {g[n]} instead of {w[n]}" for n in w if n in g and g[n] != w[n]]
+    if typed:
+        out.append(", ".join(typed[:5]))
+    return "; ".join(out) or "another column order"
+
+
+def read_table(folder, study=None):
+    """The rows of a study folder (DIR/NAME) as a pyarrow Table sorted by index; an index held twice,
+    or a part that cannot be read or whose columns are not the others' (``study``'s, when given), is an
+    error naming it."""
     pa, pq = _pa()
     parts = Path(folder) / PARTS
     files = sorted(parts.glob("part-*.parquet")) if parts.is_dir() else []
     if not files:
         raise StudyError(f"{folder} holds no results ({parts} has no parts)")
-    table = pa.concat_tables([pq.read_table(p) for p in files])
+    want = schema(study) if study is not None else _part_schema(files[0])
+    for p in files:
+        got = _part_schema(p)
+        if not got.equals(want, check_metadata=False):
+            whose = f"study {study.name!r}'s" if study is not None else f"those of {files[0].name}"
+            raise StudyError(f"{p}: its columns are not {whose} ({_schema_diff(got, want)}); it comes from "
+                             f"another study: remove it")
+    table = pa.concat_tables([_read_part(p) for p in files])
     idx = table.column("index").to_pylist()
     if len(set(idx)) != len(idx):
         seen, dup = set(), set()

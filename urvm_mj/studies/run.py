@@ -1,16 +1,23 @@
 """``run_study``: a study's samples into DIR/NAME (resumable), then its summary and figures;
-``replay``: one sample again, alone, with its full outputs."""
-import json
+``replay``: one sample again, alone, with its full outputs.
+
+Every option is checked before anything is claimed on disk or run (tests/studies/test_options.py):
+the values, a ``duration`` shorter than the plant step of the study's runs, a Ray that cannot be
+reached, a folder that cannot be written, a damaged or foreign file in it.
+"""
 import math
+import os
 import sys
 from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
+from ..checks import run_steps
+from ..experiments.output import ExperimentOutput, OutputError
 from ..plotting import pyplot as _pyplot
-from .engines import Progress, run_local, run_ray
-from .results import Folder, read_table, summary, write_json
+from .engines import Progress, reach_ray, run_local, run_ray
+from .results import Folder, read_config, read_table, summary, write_json
 from .spaces import index_of
 from .study import Study, StudyError, make_row
 
@@ -40,6 +47,44 @@ def _with_duration(study, duration):
     return replace(study, duration=float(duration))
 
 
+def _whole(value, option, minimum=1):
+    if value is not None and (isinstance(value, bool) or not isinstance(value, int) or value < minimum):
+        raise StudyError(f"{option} must be a whole number >= {minimum}, got {value!r}")
+    return value
+
+
+def _flag(value, name):
+    if not isinstance(value, bool):
+        raise StudyError(f"run_study: {name} must be True or False, got {type(value).__name__} {value!r}")
+    return value
+
+
+def _check_steps(study, given, seed):
+    """Refuse a duration shorter than one plant step of the study's runs (their Scenarios are built
+    for sample 0: a builder that takes the asked duration only where the study's own works is refused
+    with its words; one that fails either way is that sample's row)."""
+    index, s, params = study.sample(0, seed)
+    try:
+        cases = study.scenarios(params, s, study.duration)
+    except ValueError as e:
+        if given is None:
+            return
+        try:
+            given.scenarios(params, s, given.duration)
+        except Exception:
+            return
+        raise StudyError(f"--duration {study.duration:g}: {e}") from None
+    except Exception:
+        return
+    for case, sc in (cases.items() if isinstance(cases, dict) else ()):
+        dt = getattr(sc, "timestep", None)
+        if isinstance(dt, (int, float)) and dt > 0:
+            try:
+                run_steps(study.duration, dt, "--duration")
+            except ValueError as e:
+                raise StudyError(f"study {study.name!r} ({case} run): {e}") from None
+
+
 class StudyInterrupted(KeyboardInterrupt):
     """Ctrl-C during a study: the finished parts are on disk; ``--resume`` completes the run."""
 
@@ -50,25 +95,37 @@ def run_study(name, out, *, samples=None, seed=0, workers=None, ray=None, resume
 
     workers: threads (local) or the local Ray's CPUs (``ray="auto"``); ray: None (local engine),
     "auto" (a local Ray started for this run) or a cluster address; resume: finish the run in the
-    folder (same samples and seed); overwrite: start again; duration: override every run's duration.
+    folder (same samples and seed); overwrite: start again; duration: override every run's duration;
+    chunk: samples per part (a whole number >= 1; None: the engine's default).
+    Every argument, the Ray address and the folder are checked before anything is claimed or run (a
+    ``StudyError`` naming the option or the file); a run that fails before its first part leaves no
+    folder it created.
     """
-    study = _with_duration(get(name), duration)
+    base = get(name)
+    study = _with_duration(base, duration)
     n = study.sample_count(samples)
     if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed <= MAX_SEED:
         raise StudyError(f"--seed must be a whole number in [0, 2**63), got {seed!r}")
-    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
-        raise StudyError(f"--workers must be a whole number >= 1, got {workers!r}")
+    _whole(workers, "--workers")
+    _whole(chunk, "--chunk")
+    for flag, value in (("resume", resume), ("overwrite", overwrite), ("progress", progress)):
+        _flag(value, flag)
     if resume and overwrite:
         raise StudyError("--resume and --overwrite exclude each other")
+    if not isinstance(out, (str, os.PathLike)):
+        raise StudyError(f"--out must be a folder path, got {type(out).__name__} {out!r}")
+    _check_steps(study, None if duration is None else base, seed)
+    if ray is not None:
+        reach_ray(ray)
     mode = "resume" if resume else "overwrite" if overwrite else "new"
     stream = stream or sys.stderr
     with Folder(out, study, seed, n, mode=mode) as folder:
         done = folder.done()
-        todo = [study.sample(i, seed) for i in range(n) if i not in done]
+        todo = (study.sample(i, seed) for i in range(n) if i not in done)
         if progress:
             engine = "local" if ray is None else f"ray ({ray})"
-            print(f"{study.name}: {len(todo)} of {n} samples to run ({len(done)} already in {folder.path}), "
-                  f"engine {engine}", file=stream, flush=True)
+            print(f"{study.name}: {n - len(done)} of {n} samples to run ({len(done)} already in "
+                  f"{folder.path}), engine {engine}", file=stream, flush=True)
         prog = Progress(study.name, n, done=len(done), stream=stream, enabled=progress)
 
         def on_rows(rows):
@@ -86,11 +143,13 @@ def run_study(name, out, *, samples=None, seed=0, workers=None, ray=None, resume
             raise StudyInterrupted(f"{study.name}: interrupted with {have} of {n} samples in {folder.path}; "
                                    f"finish with --resume") from None
         prog.close()
-        table = read_table(folder.path)
+        table = read_table(folder.path, study)
         idx = table.column("index").to_pylist()
         if idx != list(range(n)):
             missing = sorted(set(range(n)) - set(idx))
-            raise StudyError(f"{folder.path}: samples missing after the run: {missing[:10]}")
+            extra = sorted(set(idx) - set(range(n)))
+            raise StudyError(f"{folder.path}: after the run, samples missing: {missing[:10]}, samples beyond "
+                             f"--samples {n}: {extra[:10]} (another run wrote into the folder?)")
         summ = summary(study, table, n)
         write_json(folder.path / "metrics.json", summ)
         plt = _pyplot()
@@ -110,20 +169,23 @@ def _same(a, b):
     return type(a) is type(b) and a == b
 
 
-def replay(folder, sample, out):
+def replay(folder, sample, out, *, overwrite=False, record=None):
     """Run sample ``sample`` (an id such as 's000042') of the study in ``folder`` (DIR/NAME) again, alone,
     and write ``out``/NAME-ID/ (CASE.npz per run, metrics.json with the stored and replayed rows and
-    whether they are identical, figures). Returns (path, ExperimentResult, identical)."""
+    whether they are identical, figures; ``record(result, path)``: also a Rerun recording there).
+    Returns (path, ExperimentResult, identical).
+
+    ``out``/NAME-ID is claimed as an experiment's folder is (``experiments.output``): an existing
+    non-empty one is refused unless ``overwrite``, one that cannot be written is refused before the
+    replay runs, and the folder appears whole, when the replay has finished, or not at all."""
     from ..loop import run
     from ..records import ExperimentResult
     folder = Path(folder)
-    cfg_path = folder / "study.json"
-    if not cfg_path.is_file():
-        raise StudyError(f"{folder} is not a study folder (no study.json)")
-    cfg = json.loads(cfg_path.read_text())
-    study = _with_duration(get(cfg["study"]), cfg.get("duration"))
     index = index_of(sample)
-    cols = read_table(folder).to_pylist()
+    _flag(overwrite, "overwrite")
+    cfg = read_config(folder)
+    study = _with_duration(get(cfg["study"]), cfg.get("duration"))
+    cols = read_table(folder, study).to_pylist()
     stored = next((r for r in cols if r["index"] == index), None)
     if stored is None:
         raise StudyError(f"{folder} has no row {sample!r} (it holds {len(cols)} rows)")
@@ -132,12 +194,20 @@ def replay(folder, sample, out):
     if seed != stored["seed"] or moved:
         raise StudyError(f"{sample}: the study's space no longer gives the stored parameters "
                          f"({moved or 'seed'}); the code changed since the run")
+    try:       # claimed (or refused: not empty, not writable, busy) before the replay runs
+        with ExperimentOutput(out, f"{study.name}-{sample}", overwrite=overwrite) as claim:
+            result, identical = _replay_into(claim.path, study, sample, index, seed, params, stored, run,
+                                             ExperimentResult, record)
+    except OutputError as e:
+        raise StudyError(str(e)) from None
+    return claim.final, result, identical
+
+
+def _replay_into(dest, study, sample, index, seed, params, stored, run, ExperimentResult, record):
     cases = study.scenarios(params, seed, study.duration)
     outcomes = {case: run(sc, keep=True) for case, sc in cases.items()}
     row = make_row(study, index, seed, params, outcomes)
     identical = all(_same(row[k], stored[k]) for k in study.columns if k != "wall_s")
-    dest = Path(out) / f"{study.name}-{sample}"
-    dest.mkdir(parents=True, exist_ok=True)
     for case, o in outcomes.items():
         if o.series:
             np.savez(dest / f"{case}.npz", **o.series)
@@ -155,7 +225,9 @@ def replay(folder, sample, out):
                               model=free.model if free is not None else None,
                               ideal_case="fixed" if "fixed" in outcomes else None,
                               info={"dofs": ["x", "y", "psi"]})
-    return dest, result, identical
+    if record is not None:
+        record(result, dest / "recording.rrd")
+    return result, identical
 
 
 def _replay_figure(outcomes, dest, plt, title):

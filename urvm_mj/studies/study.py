@@ -16,6 +16,7 @@ from collections import OrderedDict
 from dataclasses import dataclass
 from typing import Callable, Optional
 
+from ..loop import Scenario, run_many
 from .spaces import Space, sample_id, sample_seed
 
 FIXED = ("id", "index", "seed")
@@ -82,7 +83,7 @@ class OutcomeCache:
                 if out is not None:
                     self._d.move_to_end(sc)
                 return out
-        except TypeError:       # an unhashable field (e.g. a dict of initial state): not cached
+        except Exception:       # an unhashable or uncomparable field (a dict of initial state): not cached
             return None
 
     def put(self, sc, outcome):
@@ -93,7 +94,7 @@ class OutcomeCache:
                 self._d[sc] = outcome
                 while len(self._d) > self.size:
                     self._d.popitem(last=False)
-        except TypeError:
+        except Exception:
             pass
 
 
@@ -126,13 +127,24 @@ def make_row(study, index, seed, params, outcomes):
     return row
 
 
+def _cases(cases):
+    """The builder's {case: Scenario}, checked: anything else is that sample's error row."""
+    if not isinstance(cases, dict) or not cases:
+        raise ValueError(f"the scenarios function must return a non-empty dict {{case: Scenario}}, got "
+                         f"{type(cases).__name__} {cases!r}"[:300])
+    for case, sc in cases.items():
+        if not isinstance(case, str) or not isinstance(sc, Scenario):
+            raise ValueError(f"the scenarios function must return {{case name: Scenario}}, got "
+                             f"{case!r}: {type(sc).__name__}"[:300])
+    return cases
+
+
 def evaluate(study, samples, threads=1, cache=_CACHE):
     """Rows of ``samples`` [(index, seed, params)], their runs batched on ``threads`` threads."""
-    from ..loop import run_many
     built, flat, rows = [], [], {}
     for index, seed, params in samples:
         try:
-            cases = study.scenarios(params, seed, study.duration)
+            cases = _cases(study.scenarios(params, seed, study.duration))
         except Exception as e:
             msg = f"scenario: {type(e).__name__}: {e}"
             rows[index] = _failed(study, index, seed, params, "error", msg, 0.0)
@@ -147,7 +159,7 @@ def evaluate(study, samples, threads=1, cache=_CACHE):
             continue
         try:                  # the same Scenario twice in one batch runs once
             j = first.setdefault(sc, len(todo))
-        except TypeError:
+        except Exception:     # unhashable or uncomparable: run on its own
             j = len(todo)
         where[k] = j
         if j == len(todo):

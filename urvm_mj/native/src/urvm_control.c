@@ -201,10 +201,44 @@ static void box_drag(double out[6], const double nur[6], const double* dp, doubl
   }
 }
 
-/* eq 4.11 by strip theory: split at the slowest strip l*, each piece by ng-point Gauss-Legendre
- * (hydro.drag.cylinder_drag, the same nodes, passed from numpy's leggauss). */
+/* eq 4.11 by strip theory, as hydro.drag.cylinder_drag (the same formulas, in its order):
+ * v_n(l) = alpha + l beta, |v_n|^2 = bb (l - l*)^2 + d2; S_p = int l^p |v_n| dl exactly
+ * (cyl_closed) where the branch points l* +- i sqrt(d2/bb) lie within 3 half-lengths of the middle
+ * along the axis and 10 off it, else by Gauss-Legendre on the whole length with the fewest of
+ * 2, 4, 8, ng points whose rectangle (hydro.drag._RECTANGLE) excludes them (ng = 16: the nodes
+ * passed from numpy's leggauss; 2, 4, 8: numpy's leggauss, printed to 17 digits). */
+static void cyl_closed(double T[3], double t1, double t2, double bb, double d2) {
+  double sb = sqrt(bb), sd = sqrt(d2);
+  double q1 = bb*(t1*t1) + d2, q2 = bb*(t2*t2) + d2, s1 = sqrt(q1), s2 = sqrt(q2);
+  double t0 = 0.5*(t2*s2 - t1*s1);
+  if (d2 > 0.0) {
+    double p1 = t1 >= 0.0 ? sb*t1 + s1 : d2/(s1 - sb*t1), p2 = t2 >= 0.0 ? sb*t2 + s2 : d2/(s2 - sb*t2);
+    t0 += 0.5*d2/sb*log(p2/p1);
+  }
+  double e1 = s1 + sd, e2 = s2 + sd;
+  double g1 = e1 > 0.0 ? t1*t1*(q1 + s1*sd + d2)/(3.0*e1) : 0.0;
+  double g2 = e2 > 0.0 ? t2*t2*(q2 + s2*sd + d2)/(3.0*e2) : 0.0;
+  T[0] = t0;
+  T[1] = g2 - g1;
+  T[2] = ((t2*(q2/bb)*s2 - t1*(q1/bb)*s1) - (d2/bb)*t0)/4.0;   /* q/bb: no overflow of q s */
+}
+
 static void cylinder_drag(double out[6], const double nur[6], const double* dp, double rho, int ng,
                           const double* gx, const double* gw) {
+  static const double X2[2] = {-0.57735026918962573, 0.57735026918962573}, W2[2] = {1, 1};
+  static const double X4[4] = {-0.86113631159405257, -0.33998104358485626, 0.33998104358485626,
+                               0.86113631159405257};
+  static const double W4[4] = {0.34785484513745357, 0.65214515486254643, 0.65214515486254643,
+                               0.34785484513745357};
+  static const double X8[8] = {-0.96028985649753618, -0.79666647741362673, -0.52553240991632899,
+                               -0.18343464249564978, 0.18343464249564978, 0.52553240991632899,
+                               0.79666647741362673, 0.96028985649753618};
+  static const double W8[8] = {0.10122853629037706, 0.22238103445337443, 0.31370664587788688,
+                               0.36268378337836166, 0.36268378337836166, 0.31370664587788688,
+                               0.22238103445337443, 0.10122853629037706};
+  /* half-sides of the rectangles around the Bernstein ellipses of 10^(9/(m-1)), m = 2, 4, 8, 16 */
+  static const double RA[4] = {500000000, 500.00049999999999, 9.6793860178124085, 2.116130174342965};
+  static const double RB[4] = {500000000, 499.99950000000001, 9.6275912710200977, 1.8649415311920072};
   const double *c = dp, *e = dp + 3;
   double h = dp[6], radius = dp[7], coef = dp[8];
   double a[3], b[3], alpha[3], beta[3];
@@ -214,22 +248,40 @@ static void cylinder_drag(double out[6], const double nur[6], const double* dp, 
   double ae = dot3(a, e), be = dot3(b, e);
   for (int j = 0; j < 3; j++) { alpha[j] = a[j] - ae*e[j]; beta[j] = b[j] - be*e[j]; }
   double bb = dot3(beta, beta);
-  double ls = bb > 0.0 ? -dot3(alpha, beta)/bb : 0.0;
-  if (!(-h < ls && ls < h)) ls = 0.0;
-  double F[3] = {0, 0, 0}, L[3] = {0, 0, 0};
-  for (int piece = 0; piece < 2; piece++) {
-    double lo = piece ? ls : -h, hi = piece ? h : ls;
-    double half = 0.5*(hi - lo), mid = lo + half;
-    for (int k = 0; k < ng; k++) {
-      double l = mid + half*gx[k], wt = half*gw[k];
-      double vn[3] = {alpha[0] + l*beta[0], alpha[1] + l*beta[1], alpha[2] + l*beta[2]};
-      double dens = sqrt(dot3(vn, vn))*wt;
-      for (int j = 0; j < 3; j++) { double fl = vn[j]*dens; F[j] += fl; L[j] += l*fl; }
+  double lmin = bb > 0.0 ? -dot3(alpha, beta)/bb : 0.0;
+  double perp[3] = {alpha[0] + lmin*beta[0], alpha[1] + lmin*beta[1], alpha[2] + lmin*beta[2]};
+  double d2 = dot3(perp, perp), l2 = lmin*lmin, S[3];
+  double cl = 3.0*h, cw = 10.0*h;
+  if (bb > 0.0 && l2 <= cl*cl && d2 <= bb*(cw*cw)) {
+    double T[3];
+    cyl_closed(T, -h - lmin, h - lmin, bb, d2);
+    S[0] = T[0];
+    S[1] = T[1] + lmin*T[0];
+    S[2] = T[2] + lmin*(2.0*T[1] + lmin*T[0]);
+  } else {
+    const double* xs[4] = {X2, X4, X8, gx};
+    const double* ws[4] = {W2, W4, W8, gw};
+    const int ms[4] = {2, 4, 8, ng};
+    int k = ng == 16 ? 0 : 3;                   /* the cheaper levels exist for ng = 16 only */
+    for (; k < 3; k++) {
+      double ah = RA[k]*h, bh = RB[k]*h;
+      if (!(l2 <= ah*ah && d2 <= bb*(bh*bh))) break;
     }
+    const double *x = xs[k], *w = ws[k];
+    double s0 = 0, s1 = 0, s2 = 0;
+    for (int q = 0; q < ms[k]; q++) {
+      double l = h*x[q], t = l - lmin;
+      double dn = sqrt(bb*(t*t) + d2)*w[q], ldn = l*dn;
+      s0 += dn; s1 += ldn; s2 += l*ldn;
+    }
+    S[0] = h*s0; S[1] = h*s1; S[2] = h*s2;
   }
   double kk = -0.5*rho*coef*2.0*radius;
-  double force[3] = {kk*F[0], kk*F[1], kk*F[2]}, first[3] = {kk*L[0], kk*L[1], kk*L[2]};
-  double m1[3], m2[3];
+  double force[3], first[3], m1[3], m2[3];
+  for (int j = 0; j < 3; j++) {
+    force[j] = kk*(alpha[j]*S[0] + beta[j]*S[1]);
+    first[j] = kk*(alpha[j]*S[1] + beta[j]*S[2]);
+  }
   cross3(m1, c, force);
   cross3(m2, e, first);
   for (int j = 0; j < 3; j++) { out[j] += force[j]; out[3 + j] += m1[j] + m2[j]; }

@@ -59,8 +59,15 @@ enum {
 };
 
 enum { MAX_GAUSS = 64, DEFAULT_GAUSS = 16 };  /* default = urvm_mj.hydro.CYLINDER_GAUSS_POINTS */
+enum { MAX_LEVELS = 4 };                      /* quadrature orders n, n/2, n/4, n/8 (>= 2) */
+#define CLOSED_L 3.0    /* the closed form where |l*| <= CLOSED_L h and the branch points' */
+#define CLOSED_W 10.0   /* distance from the axis line is <= CLOSED_W h (hydro.drag's) */
 enum { DRAG_NONE = 0, DRAG_BOX = 1, DRAG_CYLINDER = 2 };
 enum { H_K1, H_K2, H_KH, H_K3, H_K4, H_R, H_NGR, H_PITCH, H_AREA, H_CL, H_CD, H_N };
+/* A symmetric com-based spatial inertia [[W, S], [S^T, Q]] ((ang; lin) at c, world), packed:
+ * W and Q as lower triangles (00 10 11 20 21 22), S by rows, zero padding to PK (subtree sums are
+ * then plain vector adds of PK numbers). */
+enum { PK_W = 0, PK_Q = 6, PK_S = 12, PK = 24 };
 
 typedef struct {
   int body;
@@ -71,6 +78,9 @@ typedef struct {
   int drag;
   mjtNum size[3], area[3], coef[3], rot[9];         /* box */
   mjtNum center[3], axis[3], half, radius, ccoef;    /* cylinder */
+  /* where cylinder_drag takes which method (squared half-sides of rectangles around the speed
+   * minimum's branch points, see there): the closed form, then each quadrature level */
+  mjtNum closed_l2, closed_w2, lev_l2[MAX_LEVELS], lev_w2[MAX_LEVELS];
 } UrvmBody;
 
 typedef struct {
@@ -85,8 +95,9 @@ typedef struct {
   mjtNum rho;
   int vehicle;
   int use_am, use_drag, use_buoy, use_thr;
-  int gl_n;                                /* cylinder quadrature points per piece */
-  mjtNum gl_x[MAX_GAUSS], gl_w[MAX_GAUSS];
+  int gl_n;                                /* cylinder quadrature points, at most */
+  int gl_nlev, gl_m[MAX_LEVELS];           /* the orders n >> k >= 2, cheapest first */
+  mjtNum gl_x[MAX_LEVELS][MAX_GAUSS], gl_w[MAX_LEVELS][MAX_GAUSS];
   int nbody, nthr;
   UrvmBody* bodies;
   UrvmThruster* thr;
@@ -94,6 +105,7 @@ typedef struct {
   int nv, nC;
   int nb;
   int dense;                /* M's pattern is the full lower triangle (factor_dense applies) */
+  int free3;                /* dense, dofs 0-2 a free joint's translations, no other such dof */
   int nwet0, *wet0;         /* bodies with no annotation of their own: Ic starts at zero */
   mjtNum *Fc, *Ic, *acc0;   /* per body: spatial force, inertia, bias acceleration (com-based) */
   mjtNum *M_aug, *thrust;
@@ -462,7 +474,13 @@ static int urvm_parse(const mjModel* m, int instance, Urvm* u, char* err, int n)
     }
     u->gl_n = (int) g;
   }
-  gauss_legendre(u->gl_n, u->gl_x, u->gl_w);
+  u->gl_nlev = 0;
+  for (int g = u->gl_n; u->gl_nlev < MAX_LEVELS && (g >= 2 || !u->gl_nlev); g /= 2) u->gl_nlev++;
+  for (int k = 0, g = u->gl_n; k < u->gl_nlev; k++, g /= 2) {
+    int lev = u->gl_nlev - 1 - k;
+    u->gl_m[lev] = g;
+    gauss_legendre(g, u->gl_x[lev], u->gl_w[lev]);
+  }
 
   u->bodies = (UrvmBody*) calloc(m->nbody > 1 ? m->nbody : 1, sizeof(UrvmBody));
   u->nbody = 0;
@@ -507,6 +525,21 @@ static int urvm_parse(const mjModel* m, int instance, Urvm* u, char* err, int n)
       memcpy(B->cb, m->body_ipos + 3*b, 3*sizeof(mjtNum));
     }
     if (parse_drag(m, b, name, B, err, n)) return -1;
+    if (B->drag == DRAG_CYLINDER) {
+      /* the closed form's rectangle; m-point Gauss-Legendre (m >= 2) where the branch points are
+       * outside the rectangle [-a h, a h] x [-b h, b h] that holds the Bernstein ellipse of
+       * rho_m = 10^(9/(m-1)): its error is then ~ rho_m^-(2m-2) < 1e-18 (m = 1: only as the last level) */
+      mjtNum h = B->half, cl = CLOSED_L*h, cw = CLOSED_W*h;
+      B->closed_l2 = cl*cl;
+      B->closed_w2 = cw*cw;
+      for (int k = 0; k < u->gl_nlev; k++) {
+        int g = u->gl_m[k];
+        mjtNum r0 = g >= 2 ? pow(10.0, 9.0/(g - 1)) : INFINITY;
+        mjtNum ah = 0.5*(r0 + 1/r0)*h, bh = 0.5*(r0 - 1/r0)*h;
+        B->lev_l2[k] = g >= 2 ? ah*ah : INFINITY;
+        B->lev_w2[k] = g >= 2 ? bh*bh : INFINITY;
+      }
+    }
     u->nbody++;
   }
 
@@ -586,6 +619,8 @@ static int urvm_parse(const mjModel* m, int instance, Urvm* u, char* err, int n)
     u->dense = m->M_rowadr[j] == j*(j + 1)/2 && m->M_rownnz[j] == j + 1;
     for (int i = 0; i <= j && u->dense; i++) u->dense = m->M_colind[m->M_rowadr[j] + i] == i;
   }
+  u->free3 = u->dense && m->nv >= 3 && u->dtrans[0] == 0 && u->dtrans[1] == 1 && u->dtrans[2] == 2;
+  for (int j = 3; j < m->nv && u->free3; j++) u->free3 = u->dtrans[j] < 0;
   u->model = m;
   u->nnumeric = m->nnumericdata;
   u->numeric = (mjtNum*) malloc((m->nnumericdata + 1)*sizeof(mjtNum));
@@ -596,7 +631,7 @@ static int urvm_parse(const mjModel* m, int instance, Urvm* u, char* err, int n)
   u->nv = m->nv;
   u->nb = m->nbody;
   u->Fc = (mjtNum*) calloc(6*m->nbody, sizeof(mjtNum));
-  u->Ic = (mjtNum*) calloc(36*m->nbody, sizeof(mjtNum));
+  u->Ic = (mjtNum*) calloc(PK*m->nbody, sizeof(mjtNum));
   u->acc0 = (mjtNum*) calloc(6*m->nbody, sizeof(mjtNum));
   u->M_aug = (mjtNum*) calloc(nC + 1, sizeof(mjtNum));
   u->thrust = (mjtNum*) calloc(u->nthr + 1, sizeof(mjtNum));
@@ -712,17 +747,16 @@ static inline mjtNum sum16(const mjtNum* restrict x) {
   return (a[0] + a[2]) + (a[1] + a[3]);
 }
 
-/* On [lo, hi]: S_p += sum_q w_q l_q^p |v_n(l_q)| (p = 0, 1, 2), Gauss-Legendre, with
- * |v_n(l)|^2 = bb (l - lmin)^2 + d2 (lmin the speed minimum, d2 >= 0 the squared minimum speed: a
- * sum of two non-negative terms, so no cancellation near the minimum). An elementwise loop, then
- * pairwise sums of blocks of 16 (zero-padded): vectorised, and the same result on every run. */
-static inline void cyl_moments(mjtNum S[3], mjtNum lo, mjtNum hi, mjtNum bb, mjtNum lmin, mjtNum d2,
-                               int n, const mjtNum* restrict x, const mjtNum* restrict w) {
-  mjtNum half = 0.5*(hi - lo), mid = 0.5*(hi + lo);
+/* S_p = int_{-h}^{h} l^p |v_n(l)| dl (p = 0, 1, 2) by n-point Gauss-Legendre on the whole length,
+ * with |v_n(l)|^2 = bb (l - lmin)^2 + d2 (a sum of non-negative terms), where cylinder_drag found
+ * the integrand smooth enough for n points. An elementwise loop, then pairwise sums of blocks of 16
+ * (zero-padded): vectorised, and the same result on every run. */
+static inline void cyl_quadrature(mjtNum S[3], mjtNum h, mjtNum bb, mjtNum lmin, mjtNum d2,
+                                  int n, const mjtNum* restrict x, const mjtNum* restrict w) {
   mjtNum P0[MAX_GAUSS], P1[MAX_GAUSS], P2[MAX_GAUSS];
   if (n > MAX_GAUSS) n = MAX_GAUSS;        /* parse() guarantees it; tells the compiler */
   for (int q = 0; q < n; q++) {
-    mjtNum l = mid + half*x[q], t = l - lmin;
+    mjtNum l = h*x[q], t = l - lmin;
     mjtNum dn = sqrt(bb*(t*t) + d2)*w[q], ldn = l*dn;
     P0[q] = dn; P1[q] = ldn; P2[q] = l*ldn;
   }
@@ -732,17 +766,41 @@ static inline void cyl_moments(mjtNum S[3], mjtNum lo, mjtNum hi, mjtNum bb, mjt
   for (int k = 0; k < nb; k++) {
     s0 += sum16(P0 + 16*k); s1 += sum16(P1 + 16*k); s2 += sum16(P2 + 16*k);
   }
-  S[0] += half*s0;
-  S[1] += half*s1;
-  S[2] += half*s2;
+  S[0] = h*s0;
+  S[1] = h*s1;
+  S[2] = h*s2;
+}
+
+/* T_q = int_{t1}^{t2} t^q s(t) dt (q = 0, 1, 2) in closed form, s = sqrt(bb t^2 + d2), bb > 0:
+ *   T_0 = [t s]/2 + d2/(2 sqrt(bb)) log(P(t2)/P(t1)),  P(t) = sqrt(bb) t + s (= d2/(s - sqrt(bb) t)
+ *         for t < 0: no difference), i.e. the asinh terms of both ends in one logarithm;
+ *   T_1 = [(s^3 - d2^(3/2))/(3 bb)], each end as t^2 (s^2 + s sD + d2)/(3 (s + sD)) (no 1/bb);
+ *   T_2 = ([t s^3] - d2 T_0)/(4 bb), from d/dt (t s^3) = 4 bb t^2 s + d2 s; the difference loses at
+ *         most a factor ~ (sD/(sqrt(bb) h))^2 / 4 <= CLOSED_W^2 / 4 of accuracy where it is used.
+ * [g] = g(t2) - g(t1). As urvm_mj.hydro.drag. */
+static inline void strip_closed(mjtNum Tq[3], mjtNum t1, mjtNum t2, mjtNum bb, mjtNum d2) {
+  mjtNum sB = sqrt(bb), sD = sqrt(d2);
+  mjtNum q1 = bb*(t1*t1) + d2, q2 = bb*(t2*t2) + d2, s1 = sqrt(q1), s2 = sqrt(q2);
+  mjtNum t0 = 0.5*(t2*s2 - t1*s1);
+  if (d2 > 0) {
+    mjtNum p1 = t1 >= 0 ? sB*t1 + s1 : d2/(s1 - sB*t1), p2 = t2 >= 0 ? sB*t2 + s2 : d2/(s2 - sB*t2);
+    t0 += 0.5*d2/sB*log(p2/p1);
+  }
+  mjtNum e1 = s1 + sD, e2 = s2 + sD;
+  mjtNum g1 = e1 > 0 ? t1*t1*(q1 + s1*sD + d2)/(3.0*e1) : 0;
+  mjtNum g2 = e2 > 0 ? t2*t2*(q2 + s2*sD + d2)/(3.0*e2) : 0;
+  Tq[0] = t0;
+  Tq[1] = g2 - g1;
+  Tq[2] = ((t2*(q2/bb)*s2 - t1*(q1/bb)*s1) - (d2/bb)*t0)/4.0;   /* q/bb: no overflow of q s */
 }
 
 /* cylinder normal-flow strip drag (eq 4.11), about the body origin, as urvm_mj.hydro.cylinder_drag:
- * v_n(l) = alpha + l beta, two Gauss-Legendre pieces split at the speed minimum l* when it lies
- * inside (else at the middle). With S_p = int l^p |v_n| dl: int |v_n| v_n = alpha S0 + beta S1 and
- * int l |v_n| v_n = alpha S1 + beta S2 - three scalar quadratures instead of six. */
-static void cylinder_drag(mjtNum f[6], const mjtNum nur[6], const UrvmBody* B, mjtNum rho,
-                          int gl_n, const mjtNum* gl_x, const mjtNum* gl_w) {
+ * v_n(l) = alpha + l beta, |v_n|^2 = bb (l - l*)^2 + d2, whose branch points l* +- i sqrt(d2/bb)
+ * choose the method: within CLOSED_L h of the middle along the axis and CLOSED_W h off it, the exact
+ * integrals (strip_closed, about l*); else Gauss-Legendre on the whole length with the fewest of
+ * n, n/2, n/4, n/8 points whose error bound holds there (B->lev_*), n if none. With
+ * S_p = int l^p |v_n| dl: int |v_n| v_n = alpha S0 + beta S1, int l |v_n| v_n = alpha S1 + beta S2. */
+static void cylinder_drag(mjtNum f[6], const mjtNum nur[6], const UrvmBody* B, const Urvm* u) {
   const mjtNum *v = nur, *w = nur + 3, *e = B->axis, *c = B->center;
   mjtNum wc[3], a[3], b[3], alpha[3], beta[3], perp[3];
   cross3(wc, w, c);
@@ -752,18 +810,29 @@ static void cylinder_drag(mjtNum f[6], const mjtNum nur[6], const UrvmBody* B, m
   for (int i = 0; i < 3; i++) { alpha[i] = a[i] - ae*e[i]; beta[i] = b[i] - be*e[i]; }
   mjtNum bb = beta[0]*beta[0] + beta[1]*beta[1] + beta[2]*beta[2];
   mjtNum h = B->half, lmin = bb > 0 ? -(alpha[0]*beta[0] + alpha[1]*beta[1] + alpha[2]*beta[2]) / bb : 0;
-  mjtNum cut = (-h < lmin && lmin < h) ? lmin : 0;
   for (int i = 0; i < 3; i++) perp[i] = alpha[i] + lmin*beta[i];
-  mjtNum d2 = perp[0]*perp[0] + perp[1]*perp[1] + perp[2]*perp[2];
-  mjtNum S[3] = {0, 0, 0};
-  if (gl_n == DEFAULT_GAUSS) {             /* the constant trip count lets the compiler unroll */
-    cyl_moments(S, -h, cut, bb, lmin, d2, DEFAULT_GAUSS, gl_x, gl_w);
-    cyl_moments(S, cut, h, bb, lmin, d2, DEFAULT_GAUSS, gl_x, gl_w);
+  mjtNum d2 = perp[0]*perp[0] + perp[1]*perp[1] + perp[2]*perp[2], l2 = lmin*lmin;
+  mjtNum S[3];
+  if (bb > 0 && l2 <= B->closed_l2 && d2 <= bb*B->closed_w2) {
+    mjtNum T[3];
+    strip_closed(T, -h - lmin, h - lmin, bb, d2);
+    S[0] = T[0];
+    S[1] = T[1] + lmin*T[0];
+    S[2] = T[2] + lmin*(2.0*T[1] + lmin*T[0]);
   } else {
-    cyl_moments(S, -h, cut, bb, lmin, d2, gl_n, gl_x, gl_w);
-    cyl_moments(S, cut, h, bb, lmin, d2, gl_n, gl_x, gl_w);
+    int k = 0;
+    while (k < u->gl_nlev - 1 && l2 <= B->lev_l2[k] && d2 <= bb*B->lev_w2[k]) k++;
+    int m = u->gl_m[k];
+    const mjtNum *x = u->gl_x[k], *wq = u->gl_w[k];
+    switch (m) {                           /* constant trip counts let the compiler unroll */
+      case 2: cyl_quadrature(S, h, bb, lmin, d2, 2, x, wq); break;
+      case 4: cyl_quadrature(S, h, bb, lmin, d2, 4, x, wq); break;
+      case 8: cyl_quadrature(S, h, bb, lmin, d2, 8, x, wq); break;
+      case 16: cyl_quadrature(S, h, bb, lmin, d2, 16, x, wq); break;
+      default: cyl_quadrature(S, h, bb, lmin, d2, m, x, wq);
+    }
   }
-  mjtNum k = -0.5*rho*B->ccoef*2.0*B->radius, force[3], first[3], mo1[3], mo2[3];
+  mjtNum k = -0.5*u->rho*B->ccoef*2.0*B->radius, force[3], first[3], mo1[3], mo2[3];
   for (int i = 0; i < 3; i++) {
     force[i] = k*(alpha[i]*S[0] + beta[i]*S[1]);
     first[i] = k*(alpha[i]*S[1] + beta[i]*S[2]);
@@ -785,41 +854,47 @@ static inline void add_wrench(mjtNum Fc[6], const mjtNum R[9], const mjtNum r[3]
   for (int i = 0; i < 3; i++) { Fc[i] += T[i] + rF[i]; Fc[3+i] += F[i]; }
 }
 
-/* I = X^T M_A X: the body's added mass as a com-based spatial inertia ((ang; lin) at c, world),
- * X the map from com-based spatial velocity to the body-frame nu: nu_lin = R^T (v - r x w),
- * nu_ang = R^T w */
-static void set_inertia(mjtNum I[36], const mjtNum R[9], const mjtNum r[3], const mjtNum MA[36], int diag) {
+/* index of entry (i, j) of a packed symmetric 3x3 */
+ALWAYS_INLINE int sym3(int i, int j) { return i >= j ? i*(i + 1)/2 + j : j*(j + 1)/2 + i; }
+
+/* P = X^T M_A X packed: the body's added mass as a com-based spatial inertia, X the map from
+ * com-based spatial velocity to the body-frame nu: nu_lin = R^T (v - r x w), nu_ang = R^T w */
+static void set_inertia(mjtNum P[PK], const mjtNum R[9], const mjtNum r[3], const mjtNum MA[36], int diag) {
+  mjtNum* restrict W = P + PK_W;
+  mjtNum* restrict Q = P + PK_Q;
+  mjtNum* restrict S = P + PK_S;
+  P[21] = P[22] = P[23] = 0;
   if (diag) {
-    /* M_A = diag(Dl, Da): with Q = R Dl R^T, W = R Da R^T and S = [r]x Q,
-     * I = [[W + S [r]x^T, S], [S^T, Q]] (row i of S [r]x^T is r x row i of S; symmetric) */
+    /* M_A = diag(Dl, Da): Q = R Dl R^T, W = R Da R^T + S [r]x^T, S = [r]x Q (row i of S [r]x^T
+     * is r x row i of S); written out, lower triangles only */
     const mjtNum l0 = MA[0], l1 = MA[7], l2 = MA[14], a0 = MA[21], a1 = MA[28], a2 = MA[35];
-    mjtNum Q[9], W[9], S[9];
-    for (int i = 0; i < 3; i++) {
-      const mjtNum* Ri = R + 3*i;
-      mjtNum x0 = l0*Ri[0], x1 = l1*Ri[1], x2 = l2*Ri[2], y0 = a0*Ri[0], y1 = a1*Ri[1], y2 = a2*Ri[2];
-      for (int j = 0; j <= i; j++) {
-        const mjtNum* Rj = R + 3*j;
-        Q[3*i+j] = Q[3*j+i] = x0*Rj[0] + x1*Rj[1] + x2*Rj[2];
-        W[3*i+j] = W[3*j+i] = y0*Rj[0] + y1*Rj[1] + y2*Rj[2];
-      }
-    }
-    for (int j = 0; j < 3; j++) {
-      S[j]   = r[1]*Q[6+j] - r[2]*Q[3+j];
-      S[3+j] = r[2]*Q[j]   - r[0]*Q[6+j];
-      S[6+j] = r[0]*Q[3+j] - r[1]*Q[j];
-    }
-    for (int i = 0; i < 3; i++) {
-      const mjtNum* Si = S + 3*i;
-      mjtNum ww[3] = {r[1]*Si[2] - r[2]*Si[1], r[2]*Si[0] - r[0]*Si[2], r[0]*Si[1] - r[1]*Si[0]};
-      for (int j = 0; j <= i; j++) I[6*i + j] = I[6*j + i] = W[3*i + j] + ww[j];
-      for (int j = 0; j < 3; j++) {
-        I[6*i + 3 + j] = I[6*(3+j) + i] = Si[j];
-        I[6*(3+i) + 3 + j] = Q[3*i + j];
-      }
-    }
+    const mjtNum R0 = R[0], R1 = R[1], R2 = R[2], R3 = R[3], R4 = R[4], R5 = R[5];
+    const mjtNum R6 = R[6], R7 = R[7], R8 = R[8];
+    const mjtNum x0 = l0*R0, x1 = l1*R1, x2 = l2*R2, x3 = l0*R3, x4 = l1*R4, x5 = l2*R5;
+    const mjtNum x6 = l0*R6, x7 = l1*R7, x8 = l2*R8;
+    const mjtNum y0 = a0*R0, y1 = a1*R1, y2 = a2*R2, y3 = a0*R3, y4 = a1*R4, y5 = a2*R5;
+    const mjtNum y6 = a0*R6, y7 = a1*R7, y8 = a2*R8;
+    const mjtNum q00 = x0*R0 + x1*R1 + x2*R2, q10 = x3*R0 + x4*R1 + x5*R2, q11 = x3*R3 + x4*R4 + x5*R5;
+    const mjtNum q20 = x6*R0 + x7*R1 + x8*R2, q21 = x6*R3 + x7*R4 + x8*R5, q22 = x6*R6 + x7*R7 + x8*R8;
+    const mjtNum r0 = r[0], r1 = r[1], r2 = r[2];
+    /* S = [r]x Q, Q symmetric: column j of Q is (q0j, q1j, q2j) */
+    const mjtNum s00 = r1*q20 - r2*q10, s01 = r1*q21 - r2*q11, s02 = r1*q22 - r2*q21;
+    const mjtNum s10 = r2*q00 - r0*q20, s11 = r2*q10 - r0*q21, s12 = r2*q20 - r0*q22;
+    const mjtNum s20 = r0*q10 - r1*q00, s21 = r0*q11 - r1*q10, s22 = r0*q21 - r1*q20;
+    Q[0] = q00; Q[1] = q10; Q[2] = q11; Q[3] = q20; Q[4] = q21; Q[5] = q22;
+    S[0] = s00; S[1] = s01; S[2] = s02;
+    S[3] = s10; S[4] = s11; S[5] = s12;
+    S[6] = s20; S[7] = s21; S[8] = s22;
+    /* (S [r]x^T)_ij = (r x S_i)_j */
+    W[0] = y0*R0 + y1*R1 + y2*R2 + (r1*s02 - r2*s01);
+    W[1] = y3*R0 + y4*R1 + y5*R2 + (r1*s12 - r2*s11);
+    W[2] = y3*R3 + y4*R4 + y5*R5 + (r2*s10 - r0*s12);
+    W[3] = y6*R0 + y7*R1 + y8*R2 + (r1*s22 - r2*s21);
+    W[4] = y6*R3 + y7*R4 + y8*R5 + (r2*s20 - r0*s22);
+    W[5] = y6*R6 + y7*R7 + y8*R8 + (r0*s21 - r1*s20);
     return;
   }
-  mjtNum X[36] = {0}, Y[36];
+  mjtNum X[36] = {0}, Y[36], I[36];
   for (int i = 0; i < 3; i++) {
     for (int j = 0; j < 3; j++) {
       mjtNum Rt = R[3*j+i];                         /* (R^T)_ij */
@@ -844,12 +919,32 @@ static void set_inertia(mjtNum I[36], const mjtNum R[9], const mjtNum r[3], cons
       I[6*i + j] = I[6*j + i] = s;
     }
   }
+  for (int i = 0; i < 3; i++) {
+    for (int j = 0; j <= i; j++) {
+      W[sym3(i, j)] = I[6*i + j];
+      Q[sym3(i, j)] = I[6*(3+i) + 3 + j];
+    }
+    for (int j = 0; j < 3; j++) S[3*i+j] = I[6*i + 3 + j];
+  }
 }
 
-/* F = I v for a symmetric 6x6 I, as a sum of its columns (contiguous: vectorised) */
-static inline void sym6_vec(mjtNum F[6], const mjtNum* restrict I, const mjtNum* restrict v) {
-  for (int i = 0; i < 6; i++) F[i] = I[i]*v[0];
-  for (int j = 1; j < 6; j++) for (int i = 0; i < 6; i++) F[i] += I[6*j + i]*v[j];
+/* F = P v for a packed spatial inertia P */
+ALWAYS_INLINE void packed_vec(mjtNum F[6], const mjtNum* restrict P, const mjtNum* restrict v) {
+  const mjtNum *W = P + PK_W, *Q = P + PK_Q, *S = P + PK_S;
+  F[0] = W[0]*v[0] + W[1]*v[1] + W[3]*v[2] + S[0]*v[3] + S[1]*v[4] + S[2]*v[5];
+  F[1] = W[1]*v[0] + W[2]*v[1] + W[4]*v[2] + S[3]*v[3] + S[4]*v[4] + S[5]*v[5];
+  F[2] = W[3]*v[0] + W[4]*v[1] + W[5]*v[2] + S[6]*v[3] + S[7]*v[4] + S[8]*v[5];
+  F[3] = S[0]*v[0] + S[3]*v[1] + S[6]*v[2] + Q[0]*v[3] + Q[1]*v[4] + Q[3]*v[5];
+  F[4] = S[1]*v[0] + S[4]*v[1] + S[7]*v[2] + Q[1]*v[3] + Q[2]*v[4] + Q[4]*v[5];
+  F[5] = S[2]*v[0] + S[5]*v[1] + S[8]*v[2] + Q[3]*v[3] + Q[4]*v[4] + Q[5]*v[5];
+}
+
+/* F = P [0; e_k]: column 3 + k of a packed spatial inertia */
+ALWAYS_INLINE void packed_col(mjtNum F[6], const mjtNum* restrict P, int k) {
+  static const int col[3][3] = {{0, 1, 3}, {1, 2, 4}, {3, 4, 5}};   /* sym3(i, k) */
+  const mjtNum *Q = P + PK_Q, *S = P + PK_S;
+  F[0] = S[k]; F[1] = S[3 + k]; F[2] = S[6 + k];
+  F[3] = Q[col[k][0]]; F[4] = Q[col[k][1]]; F[5] = Q[col[k][2]];
 }
 
 /* This data's configuration for model m, re-read when the data is stepped with another model. */
@@ -938,17 +1033,20 @@ static void passive(const mjModel* m, mjData* d, int instance) {
   for (int i = 0; i < 3; i++) afg[i] = af[i] - m->opt.gravity[i];
   int augment = u->use_am && !(u->have_aug && !memcmp(d->M, u->M_aug, nC*sizeof(mjtNum)));
   memset(u->Fc, 0, 6*nb*sizeof(mjtNum));
-  if (augment) for (int k = 0; k < u->nwet0; k++) memset(u->Ic + 36*u->wet0[k], 0, 36*sizeof(mjtNum));
+  if (augment) for (int k = 0; k < u->nwet0; k++) memset(u->Ic + PK*u->wet0[k], 0, PK*sizeof(mjtNum));
   if (u->use_am) {
     /* acc0 = sum of cdof_dot qvel over each body's chain, down the tree (parents come first) */
     for (int b = 1; b < nb; b++) {
-      mjtNum* a = u->acc0 + 6*b;
-      int par = m->body_parentid[b];
-      for (int i = 0; i < 6; i++) a[i] = par > 0 ? u->acc0[6*par + i] : 0;
-      for (int j = m->body_dofadr[b]; j >= 0 && j < m->body_dofadr[b] + m->body_dofnum[b]; j++) {
-        const mjtNum* cdd = d->cdof_dot + 6*j;
-        for (int i = 0; i < 6; i++) a[i] += cdd[i]*d->qvel[j];
+      mjtNum* restrict a = u->acc0 + 6*b;
+      int par = m->body_parentid[b], j0 = m->body_dofadr[b], j1 = j0 + m->body_dofnum[b];
+      mjtNum s[6] = {0, 0, 0, 0, 0, 0};
+      if (par > 0) for (int i = 0; i < 6; i++) s[i] = u->acc0[6*par + i];
+      for (int j = j0; j < j1; j++) {
+        const mjtNum* restrict cdd = d->cdof_dot + 6*j;
+        mjtNum qv = d->qvel[j];
+        for (int i = 0; i < 6; i++) s[i] += cdd[i]*qv;
       }
+      for (int i = 0; i < 6; i++) a[i] = s[i];
     }
   }
 
@@ -980,7 +1078,7 @@ static void passive(const mjModel* m, mjData* d, int instance) {
     }
     if (u->use_drag && B->drag != DRAG_NONE) {
       if (B->drag == DRAG_BOX) box_drag(t, nur, B, u->rho);
-      else cylinder_drag(t, nur, B, u->rho, u->gl_n, u->gl_x, u->gl_w);
+      else cylinder_drag(t, nur, B, u);
       for (int i = 0; i < 6; i++) f[i] += t[i];
     }
     if (u->use_buoy) {
@@ -992,7 +1090,7 @@ static void passive(const mjModel* m, mjData* d, int instance) {
       for (int i = 0; i < 3; i++) { f[i] += fb[i]; f[3+i] += mb[i]; }
     }
     add_wrench(u->Fc + 6*b, R, r, f);
-    if (augment) set_inertia(u->Ic + 36*b, R, r, B->MA, B->diag);
+    if (augment) set_inertia(u->Ic + PK*b, R, r, B->MA, B->diag);
   }
 
   const mjtNum* w = st + ST_WRENCH;
@@ -1013,9 +1111,9 @@ static void passive(const mjModel* m, mjData* d, int instance) {
     if (par <= 0) continue;
     for (int i = 0; i < 6; i++) u->Fc[6*par + i] += u->Fc[6*b + i];
     if (augment) {
-      mjtNum* restrict dst = u->Ic + 36*par;
-      const mjtNum* restrict src = u->Ic + 36*b;
-      for (int i = 0; i < 36; i++) dst[i] += src[i];
+      mjtNum* restrict dst = u->Ic + PK*par;
+      const mjtNum* restrict src = u->Ic + PK*b;
+      for (int i = 0; i < PK; i++) dst[i] += src[i];
     }
   }
   /* a free joint's translational cdof is [0; e_k]: its products are picks (dtrans) */
@@ -1026,12 +1124,18 @@ static void passive(const mjModel* m, mjData* d, int instance) {
   }
   if (augment) {
     for (int j = 0; j < nv; j++) {
-      const mjtNum* I = u->Ic + 36*m->dof_bodyid[j];
+      const mjtNum* P = u->Ic + PK*m->dof_bodyid[j];
       mjtNum F[6];
-      if (dtrans[j] >= 0) {
-        for (int i = 0; i < 6; i++) F[i] = I[6*i + 3 + dtrans[j]];
-      } else {
-        sym6_vec(F, I, d->cdof + 6*j);
+      if (dtrans[j] >= 0) packed_col(F, P, dtrans[j]);
+      else packed_vec(F, P, d->cdof + 6*j);
+      if (u->free3) {
+        /* a serial chain on a free joint: row j of the dense triangle holds every dof i <= j;
+         * dofs 0-2 are the joint's translations */
+        mjtNum* restrict Mj = d->M + j*(j + 1)/2;
+        int i = 0;
+        for (; i < 3 && i <= j; i++) Mj[i] += F[3 + i];
+        for (; i <= j; i++) Mj[i] += dot6(d->cdof + 6*i, F);
+        continue;
       }
       for (int q = u->mstart[j]; q < u->mstart[j+1]; q++) {   /* the diagonal, then ancestors */
         int a = u->manc[q];
@@ -1181,7 +1285,7 @@ int urvm_body_drag(const mjModel* m, int k, const mjtNum nur[6], mjtNum out[6]) 
   if (u && !urvm_parse(m, -1, u, err, sizeof(err)) && k >= 0 && k < u->nbody) {
     const UrvmBody* B = u->bodies + k;
     if (B->drag == DRAG_BOX) { box_drag(out, nur, B, u->rho); rc = 0; }
-    if (B->drag == DRAG_CYLINDER) { cylinder_drag(out, nur, B, u->rho, u->gl_n, u->gl_x, u->gl_w); rc = 0; }
+    if (B->drag == DRAG_CYLINDER) { cylinder_drag(out, nur, B, u); rc = 0; }
   }
   urvm_free(u);
   return rc;

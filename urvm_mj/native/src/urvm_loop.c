@@ -155,8 +155,9 @@ static int voltages(UrvmLoop* L, double t, const double* tau, double* in, double
     int why = measure(L, t, tau, in);
     if (why) return why;
     const double* use = in;
-    if (L->sense) {
-      if (!urvm_ctl_due(L->ctl, t)) return WHY_OK;   /* held: the keeper would not recompute */
+    /* the sensors are sampled only where the keeper recomputes; elsewhere the keeper holds (and hands
+     * back, into L->volts, which a continued run starts without) its voltages, as SensedKeeper does */
+    if (L->sense && urvm_ctl_due(L->ctl, t)) {
       /* the sensors see the truth [eta, nu, q, qd, Omega] (the commanded tau and the current are not
        * measured by them) and give what the keeper sees instead */
       double* truth = sensed + insize;
@@ -168,6 +169,9 @@ static int voltages(UrvmLoop* L, double t, const double* tau, double* in, double
       memcpy(sensed + 1, meas, (size_t)(12 + 2*n)*sizeof(double));
       memcpy(sensed + 13 + 3*n, meas + 12 + 2*n, (size_t)h*sizeof(double));
       use = sensed;
+      /* what the sensors make of the truth is a Measurement too (the Python loop refuses a non-finite
+       * one naming the field); `sensed` keeps it for the caller to say which */
+      for (int i = 0; i < nt; i++) if (!isfinite(meas[i])) return WHY_MEASUREMENT;
     }
     int updated = 0;
     int rc = urvm_ctl_call(L->ctl, use, L->volts, &updated);

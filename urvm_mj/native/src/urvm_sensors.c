@@ -137,6 +137,52 @@ static void sample(const Sensors* s, const Chan* ch, const double* x, double* y)
   }
 }
 
+/* The mutable state as doubles, for handing a run over between this port and the Python one (the
+ * same layout as Sensors._state in sensors.py): [has_t, t_last, calls, 7 x (has_t0, has_held, t0, k,
+ * count), held (size), the latency queues (each channel's (latency + 1) x size rows)]. */
+static int queue_len(const Sensors* s) {
+  int qlen = 0;
+  for (int c = 0; c < NCH; c++) if (s->ch[c].latency > 0) qlen += (s->ch[c].latency + 1)*s->ch[c].size;
+  return qlen;
+}
+
+int urvm_sensors_state_size(const void* p) {
+  const Sensors* s = (const Sensors*)p;
+  return 3 + 5*NCH + s->size + queue_len(s);
+}
+
+void urvm_sensors_get_state(const void* p, double* out) {
+  const Sensors* s = (const Sensors*)p;
+  out[0] = s->has_t; out[1] = s->t_last; out[2] = (double)s->calls;
+  for (int c = 0; c < NCH; c++) {
+    const Chan* ch = &s->ch[c];
+    double* o = out + 3 + 5*c;
+    o[0] = ch->has_t0; o[1] = ch->has_held; o[2] = ch->t0; o[3] = ch->k; o[4] = (double)ch->count;
+  }
+  memcpy(out + 3 + 5*NCH, s->held, (size_t)s->size*sizeof(double));
+  if (s->queue) memcpy(out + 3 + 5*NCH + s->size, s->queue, (size_t)queue_len(s)*sizeof(double));
+}
+
+void urvm_sensors_set_state(void* p, const double* in) {
+  Sensors* s = (Sensors*)p;
+  s->has_t = in[0] != 0.0; s->t_last = in[1]; s->calls = (uint64_t)in[2];
+  for (int c = 0; c < NCH; c++) {
+    Chan* ch = &s->ch[c];
+    const double* v = in + 3 + 5*c;
+    ch->has_t0 = v[0] != 0.0; ch->has_held = v[1] != 0.0; ch->t0 = v[2]; ch->k = v[3];
+    ch->count = (uint64_t)v[4];
+  }
+  memcpy(s->held, in + 3 + 5*NCH, (size_t)s->size*sizeof(double));
+  if (s->queue) memcpy(s->queue, in + 3 + 5*NCH + s->size, (size_t)queue_len(s)*sizeof(double));
+}
+
+/* The time of the last update into *t: 1, or 0 before the first (since construction or reset). */
+int urvm_sensors_last_time(const void* p, double* t) {
+  const Sensors* s = (const Sensors*)p;
+  *t = s->t_last;
+  return s->has_t;
+}
+
 /* One controller update at time t: 0 ok, 1 wrong size, 2 time went backwards, 3 t not finite. */
 int urvm_sensors_apply(void* p, double t, const double* truth, double* measured, int size) {
   Sensors* s = (Sensors*)p;
