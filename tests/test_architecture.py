@@ -9,7 +9,13 @@ level or inside a function) is an edge to node X. The suite fails on
   (b) an edge the door table (DOORS) does not allow, or a node missing from it,
   (c) a private name of another node: ``from X import _name``, ``module._name`` on an imported module
       of another node, or ``obj._name`` where ``_name`` is an attribute only another node defines
-      (``self._name = ...``): such a node must expose a public accessor instead.
+      (``self._name = ...``): such a node must expose a public accessor instead,
+  (d) an import cycle between modules, inside a subpackage too (``a.py`` imports ``b.py`` imports
+      ``a.py``): with (e), such a circle would have to be dodged by an import placed in a function,
+  (e) an import inside a function (or method, or a nested block or function of one) of anything but an
+      optional dependency (``OPTIONAL``): the package's own modules and its required dependencies are
+      imported at module level, so that a circle between modules cannot hide in a function body and
+      the imports of a module are the list at its top.
 
 Each failure prints the offending file:line, so the fix is where the message points.
 """
@@ -27,7 +33,7 @@ FOUNDATION = {"state", "spatial3", "checks", "resources", "plotting"}   # data, 
 LAWS = FOUNDATION | {"hydro", "thrusters"}                   # the force laws (pure functions) and currents
 ANY = None
 DOORS = {   # node -> the nodes it may import
-    "state": {"spatial3", "checks"},
+    "state": set(),
     "spatial3": set(),
     "checks": set(),
     "resources": set(),
@@ -46,12 +52,18 @@ DOORS = {   # node -> the nodes it may import
     "viz": LAWS | {"plant", "records"},
     "loop": LAWS | {"plant", "model", "control", "native", "records", "scenarios"},   # the compiled loop
     "env": LAWS | {"plant", "model", "control", "scenarios", "loop", "native"},
-    "studies": LAWS | {"plant", "model", "control", "loop", "records", "scenarios", "native", "experiments"},
+    "studies": LAWS | {"model", "control", "loop", "records", "scenarios", "native", "experiments"},
     "identify": LAWS | {"model", "experiments"},   # fits a model by replaying trials (pool_replay)
-    "bench": ANY,
-    "cli": ANY,
-    "urvm_mj": ANY,   # the root facade (``from urvm_mj import Plant``); cycles through it still fail
+    "bench": LAWS | {"plant", "model", "control", "loop", "env", "experiments", "scenarios", "viz"},
+    "cli": {"urvm_mj", "experiments", "studies", "identify", "bench", "viz"},   # ``urvm-mj ...``
+    "checkout": set(),   # urvm_mj.viz from a never-installed source checkout (a finder)
+    "urvm_mj": {"checkout", "model", "plant", "state"},   # the root facade (``from urvm_mj import Plant``)
 }
+# What a function may import: the optional dependencies, i.e. the extras of pyproject.toml (not in
+# [project] dependencies: matplotlib, ray, gymnasium, shimmy, scipy, rosbags, yaml, pinocchio) and the
+# two heavy ones the package keeps off its import path where it can (rerun, pyarrow). Top-level names.
+OPTIONAL = {"matplotlib", "ray", "gymnasium", "shimmy", "scipy", "rosbags", "yaml", "pinocchio", "rerun",
+            "pyarrow"}
 ONLY_FROM = {("experiments", "viz"): {"urvm_mj.experiments.runner"},    # the runner hands results to viz
              # a study's folders and replays are claimed as the experiments' output folders are
              ("studies", "experiments"): {"urvm_mj.studies.run", "urvm_mj.studies.results"}}
@@ -170,6 +182,68 @@ def analyse(roots):
     return edges, sorted(set(private))
 
 
+def _dynamic_import(call):
+    """Whether a call is ``importlib.import_module(...)`` or ``__import__(...)`` (an import by name)."""
+    f = call.func
+    return (isinstance(f, ast.Attribute) and f.attr == "import_module") or \
+        (isinstance(f, ast.Name) and f.id in ("import_module", "__import__"))
+
+
+def inner_imports(roots):
+    """["file:line: import ..."] of every import inside a function (any depth: a method, a nested
+    function or a block of one) that is not an OPTIONAL dependency (a relative import never is), an
+    import by name (``importlib.import_module``) included: only a literal optional name passes."""
+    bad = {}
+    for path, _ in modules(roots).values():
+        tree = ast.parse(path.read_text(), filename=str(path))
+        for fn in ast.walk(tree):
+            if not isinstance(fn, (ast.FunctionDef, ast.AsyncFunctionDef, ast.Lambda)):
+                continue
+            for n in ast.walk(fn):
+                if isinstance(n, ast.Import):
+                    tops = {a.name.split(".")[0] for a in n.names}
+                elif isinstance(n, ast.ImportFrom):
+                    tops = {"." * n.level} if n.level else {n.module.split(".")[0]}
+                elif isinstance(n, ast.Call) and _dynamic_import(n):
+                    arg = n.args[0] if n.args else None
+                    literal = isinstance(arg, ast.Constant) and isinstance(arg.value, str)
+                    tops = {arg.value.split(".")[0] if literal and not arg.value.startswith(".") else "?"}
+                else:
+                    continue
+                if not tops <= OPTIONAL:
+                    rel = path.relative_to(CHECKOUT) if CHECKOUT in path.parents else path
+                    bad[(str(rel), n.lineno)] = f"{rel}:{n.lineno}: {ast.unparse(n)}"
+    return [bad[k] for k in sorted(bad)]
+
+
+def module_edges(roots):
+    """{module: {module it imports: [where]}} over the package's own modules (``from . import x``
+    is an edge to module ``x``, ``from .x import y`` to ``x``, ``from .. import y`` to the package
+    when y is not a module of it), at any level of the file."""
+    mods = modules(roots)
+    edges = {}
+    for m, (path, is_package) in mods.items():
+        out = defaultdict(list)
+        for n in ast.walk(ast.parse(path.read_text(), filename=str(path))):
+            if isinstance(n, ast.Import):
+                targets = [a.name for a in n.names if a.name.split(".")[0] == "urvm_mj"]
+            elif isinstance(n, ast.ImportFrom):
+                base = _from_base(m, is_package, n)
+                if not base or base.split(".")[0] != "urvm_mj":
+                    continue
+                targets = [f"{base}.{a.name}" if f"{base}.{a.name}" in mods else base for a in n.names]
+            else:
+                continue
+            for t in targets:
+                while t not in mods and "." in t:
+                    t = t.rsplit(".", 1)[0]
+                if t in mods and t != m:
+                    rel = path.relative_to(CHECKOUT) if CHECKOUT in path.parents else path
+                    out[t].append((f"{rel}:{n.lineno}", m))
+        edges[m] = dict(out)
+    return edges
+
+
 def cycles(edges):
     """Strongly connected components with more than one node (Tarjan), each as a sorted list."""
     index, low, stack, on, out = {}, {}, [], set(), []
@@ -268,6 +342,19 @@ def test_no_private_name_of_another_package(tree):
     assert not private, "private names used across packages:\n  " + "\n  ".join(private)
 
 
+def test_no_import_cycle_between_modules():
+    edges = module_edges(ROOTS)
+    found = cycles(edges)
+    assert not found, "import cycles between modules:\n" + "\n\n".join(describe_cycle(edges, c)
+                                                                       for c in found)
+
+
+def test_no_import_inside_a_function_but_an_optional_dependency():
+    bad = inner_imports(ROOTS)
+    assert not bad, ("imports inside functions (move them to the top of the module; only the optional "
+                     f"dependencies {sorted(OPTIONAL)} may wait for a call):\n  " + "\n  ".join(bad))
+
+
 # -- the checker catches what it should ------------------------------------------------------------
 def _write(root, files):
     for rel, text in files.items():
@@ -314,3 +401,38 @@ def test_checker_reports_a_node_missing_from_the_door_table(tmp_path):
                               "urvm_mj/mystery/__init__.py": "from .. import plant\n"})
     edges, _ = analyse(roots)
     assert any("node 'mystery'" in b for b in door_violations(edges))
+
+
+def test_checker_reports_an_import_inside_a_function_and_accepts_optional_ones(tmp_path):
+    roots = _write(tmp_path, {
+        "urvm_mj/__init__.py": "import numpy\n",
+        "urvm_mj/plant/__init__.py": ("def f():\n    import numpy\n\n"
+                                      "class P:\n    def g(self):\n        if True:\n"
+                                      "            from ..hydro import drag\n"
+                                      "        def h():\n            from os import path\n"),
+        "urvm_mj/viz/__init__.py": ("import importlib\n\ndef show(name):\n"
+                                    "    import matplotlib.pyplot as plt\n"
+                                    "    from scipy.optimize import brentq\n    import rerun as rr\n"
+                                    "    importlib.import_module('ray')\n"
+                                    "    return importlib.import_module(name)\n"),
+    })
+    bad = inner_imports(roots)
+    assert len(bad) == 4, bad
+    assert bad[0].endswith("urvm_mj/plant/__init__.py:2: import numpy")
+    assert bad[1].endswith("urvm_mj/plant/__init__.py:7: from ..hydro import drag")
+    assert bad[2].endswith("urvm_mj/plant/__init__.py:9: from os import path")
+    assert bad[3].endswith("urvm_mj/viz/__init__.py:8: importlib.import_module(name)")
+
+
+def test_checker_reports_a_cycle_between_two_modules_of_one_package(tmp_path):
+    roots = _write(tmp_path, {
+        "urvm_mj/__init__.py": "",
+        "urvm_mj/control/__init__.py": "from .keeper import Keeper\n",
+        "urvm_mj/control/keeper.py": "from .compiled import Compiled\n\nclass Keeper:\n    pass\n",
+        "urvm_mj/control/compiled.py": "from . import keeper\n\nclass Compiled:\n    pass\n",
+    })
+    edges = module_edges(roots)
+    assert cycles(edges) == [["urvm_mj.control.compiled", "urvm_mj.control.keeper"]]
+    text = describe_cycle(edges, cycles(edges)[0])
+    assert "compiled.py:1" in text and "keeper.py:1" in text
+    assert cycles(analyse(roots)[0]) == []      # one node: the package-level check cannot see it

@@ -3,6 +3,7 @@
 import json
 import subprocess
 import sys
+import textwrap
 from pathlib import Path
 
 CHECKOUT = Path(__file__).resolve().parent.parent
@@ -55,3 +56,41 @@ def test_no_symlinks_and_mjcf_holds_data_only():
     links = [str(p) for d in ("urvm_mj", "viz", "mjcf") for p in (CHECKOUT / d).rglob("*") if p.is_symlink()]
     assert links == []
     assert sorted(p.name for p in (CHECKOUT / "mjcf").glob("*.py")) == []
+
+
+def test_viz_imports_from_a_checkout_that_was_never_installed(tmp_path):
+    """``PYTHONPATH=checkout python -c "import urvm_mj.viz"`` with no urvm-mj installed: the child runs
+    without site processing (``-S -s -E``: no .pth, so no editable finder and no installed urvm_mj),
+    with only the dependencies' folders and the checkout on its path. urvm_mj.viz must then be the
+    checkout's viz/ (urvm_mj.checkout), its submodules and its absolute imports of urvm_mj with it."""
+    deps = [p for p in sys.path if p.endswith(("site-packages", "dist-packages"))]
+    code = textwrap.dedent(f"""
+        import json, sys
+        sys.path[:0] = [{str(CHECKOUT)!r}]
+        sys.path += {deps!r}
+        import urvm_mj.viz, urvm_mj.viz.time_series
+        print(json.dumps({{"urvm_mj": urvm_mj.__file__, "viz": urvm_mj.viz.__file__,
+                          "time_series": urvm_mj.viz.time_series.__file__,
+                          "finders": [type(f).__name__ for f in sys.meta_path],
+                          "record": urvm_mj.viz.record.__module__}}))
+    """)
+    out = subprocess.run([sys.executable, "-S", "-s", "-E", "-c", code], cwd=tmp_path, capture_output=True,
+                         text=True)
+    assert out.returncode == 0, out.stderr
+    got = json.loads(out.stdout)
+    assert got["urvm_mj"] == str(CHECKOUT / "urvm_mj" / "__init__.py")
+    assert got["viz"] == str(CHECKOUT / "viz" / "__init__.py")
+    assert got["time_series"] == str(CHECKOUT / "viz" / "time_series.py")
+    assert got["record"] == "urvm_mj.viz.recording"
+    assert "CheckoutFinder" in got["finders"] and not any("Editable" in f for f in got["finders"])
+
+
+def test_the_checkout_finder_stays_out_of_an_installed_package(tmp_path):
+    """An installed urvm_mj has no pyproject.toml and viz/ beside it: no finder is added there."""
+    from urvm_mj import checkout
+    assert checkout.is_checkout(CHECKOUT)
+    (tmp_path / "urvm_mj").mkdir()
+    assert not checkout.is_checkout(tmp_path)
+    (tmp_path / "viz").mkdir()
+    (tmp_path / "viz" / "__init__.py").write_text("")
+    assert not checkout.is_checkout(tmp_path)     # a stray viz/ package beside it is not a checkout

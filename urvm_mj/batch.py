@@ -26,6 +26,8 @@ import numpy as np
 from mujoco import rollout
 
 from . import checks, native
+from .plant.model_io import load_spec
+from .plant.plant import Plant, SimulationDiverged, quiet_divergence_warnings
 from .state import State, free_joint_to_fossen
 
 STATE_SPEC = mujoco.mjtState.mjSTATE_FULLPHYSICS
@@ -55,7 +57,6 @@ class BatchResult:
 def with_annotation(mjcf, name, data):
     """An MjSpec of ``mjcf`` (path, XML, MjSpec or None = the thesis URVM) with the custom numeric
     ``name`` (e.g. "urvm:vehicle:added_mass") set to ``data`` (added if absent)."""
-    from .plant.model_io import load_spec
     spec, _ = load_spec(mjcf)
     data = [float(x) for x in np.asarray(data, dtype=float).reshape(-1)]
     for n in spec.numerics:
@@ -189,7 +190,6 @@ def run_batch(plants, n_steps, *, tau=None, voltage=None, states=None, currents=
     entry per case or a single one for all. A case whose state stops being finite or bounded raises
     ``SimulationDiverged`` naming the case, the step and its last sane state, as ``Plant.step`` would.
     """
-    from .plant.plant import quiet_divergence_warnings
     plants = _plant_list(plants)
     n_steps = checks.count(n_steps, "run_batch: n_steps", minimum=1)
     if n_threads is not None:
@@ -268,7 +268,6 @@ def _rollout(models, datas, init, control, n_steps, steps=None):
 
 def _plant_list(plants):
     """The Plants of a batch: one or a non-empty list, all native, all of one model size."""
-    from .plant.plant import Plant
     plants = list(plants) if isinstance(plants, (list, tuple)) else [plants]
     if not plants:
         raise ValueError("run_batch: plants is empty; give a Plant or a list of Plants")
@@ -290,8 +289,7 @@ def _plant_list(plants):
 
 def _check_finite(p, init, res):
     """SimulationDiverged at the first case and step that left the finite, bounded state space, as
-    Plant.step would have raised (D9): the same bound (STATE_BOUND), the last sane state of that case."""
-    from .plant.plant import SimulationDiverged
+    Plant.step would have raised: the same bound (STATE_BOUND), the last sane state of that case."""
     m = p.model
     off = _offsets(m)
     raw = res.raw

@@ -1,11 +1,16 @@
 """The ``urvm-mj`` command: ``urvm-mj experiment NAME --out DIR``, ``urvm-mj study ...`` and
 ``urvm-mj bench NAME``."""
 import argparse
-import importlib
 import json
 import sys
 
-from .experiments import registry
+from . import __version__, viz
+from .bench import BENCHES
+from .experiments import pool_replay, registry
+from .experiments.output import OutputError
+from .experiments.runner import RecordingFailed, run_experiment
+from .identify import identify_cli
+from .studies import study_cli
 
 
 def _experiment_parser(sub):
@@ -35,11 +40,9 @@ def _experiment_parser(sub):
 
 
 def _bench_parser(sub):
-    from .bench import BENCHES
     p = sub.add_parser("bench", help="benchmarks: " + ", ".join(BENCHES))
     bsub = p.add_subparsers(dest="bench", metavar="NAME", required=True)
-    for name, mod in BENCHES.items():
-        m = importlib.import_module(mod)
+    for name, m in BENCHES.items():
         bp = bsub.add_parser(name, help=(m.__doc__ or "").strip().splitlines()[0])
         bp.add_argument("--json", action="store_true", help="print the report as JSON only")
         m.add_arguments(bp)
@@ -47,15 +50,12 @@ def _bench_parser(sub):
 
 
 def main(argv=None):
-    from . import __version__
     ap = argparse.ArgumentParser(prog="urvm-mj", description=__doc__)
     ap.add_argument("--version", action="version", version=f"urvm-mj {__version__}")
     sub = ap.add_subparsers(dest="cmd", metavar="COMMAND", required=True)
     _experiment_parser(sub)
-    from .studies.cli import add_parser as _study_parser
-    _study_parser(sub)
-    from .identify.cli import add_parser as _identify_parser
-    _identify_parser(sub)
+    study_cli.add_parser(sub)
+    identify_cli.add_parser(sub)
     _bench_parser(sub)
     args = ap.parse_args(argv)
     if args.cmd == "experiment":
@@ -63,8 +63,6 @@ def main(argv=None):
             print(f"urvm-mj experiment: unknown experiment {args.name!r}; experiments: "
                   f"{', '.join(registry.names())}", file=sys.stderr)
             return 2
-        from .experiments.output import OutputError
-        from .experiments.runner import RecordingFailed, run_experiment
         extra = {}
         for opt, value in (("--trial", args.trial), ("--mjcf", args.mjcf)):
             if value is None:
@@ -74,7 +72,6 @@ def main(argv=None):
                       file=sys.stderr)
                 return 2
             try:   # every trial read and the model built (or refused) before the output folder is claimed
-                from .experiments import pool_replay
                 if opt == "--trial":
                     pool_replay.load_trials(value)
                 else:
@@ -96,18 +93,13 @@ def main(argv=None):
         print(json.dumps(result.metrics, indent=2, sort_keys=True))
         return 0
     if args.cmd == "identify":
-        from .identify.cli import main as identify_main
-        return identify_main(args)
+        return identify_cli.main(args)
     if args.cmd == "study":
-        from .studies.cli import main as study_main
-
         def record(result, path):
-            from . import viz
             viz.record(result, path, sink="save")
-        return study_main(args, record=record)
+        return study_cli.main(args, record=record)
     if args.cmd == "bench":
-        from .bench import BENCHES
-        m = importlib.import_module(BENCHES[args.bench])
+        m = BENCHES[args.bench]
         report = m.run(args)
         print(json.dumps(report, indent=2) if args.json else m.table(report))
         return 0

@@ -15,7 +15,7 @@ from .blueprints import LAYOUTS, blueprint
 from .logger import PlantLogger
 from .recording import record
 from .scene import Scene
-from .series import TIMELINE
 from .sinks import display_available
+from .time_series import TIMELINE
 
 __all__ = ["record", "PlantLogger", "Scene", "blueprint", "LAYOUTS", "TIMELINE", "display_available"]

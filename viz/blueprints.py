@@ -14,7 +14,7 @@ the panels it can fill. Experiments without a layout get one panel per series na
 """
 import rerun.blueprint as rrb
 
-from . import series as ser
+from . import time_series as ser
 
 ALL = None
 # Above (world -z), ahead and to port of the vehicle, looking at the arm's workspace.

@@ -9,7 +9,7 @@ import rerun as rr
 
 from . import paths
 from . import scene as scn
-from . import series as ser
+from . import time_series as ser
 
 EE_COLOR = [220, 40, 40]
 TRAIL_COLOR = [255, 190, 30]

@@ -20,7 +20,8 @@ import time
 
 import numpy as np
 
-from ..records import record, stack, state_record
+from urvm_mj.records import record, stack, state_record
+
 from .case import CaseLogger, names_from
 from .recording import FPS, world_coordinates
 from .scene import Scene

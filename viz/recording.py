@@ -6,7 +6,9 @@ from pathlib import Path
 import numpy as np
 import rerun as rr
 
-from . import series as ser
+from urvm_mj.hydro import as_current
+
+from . import time_series as ser
 from .blueprints import blueprint as default_blueprint
 from .case import CaseLogger, names_from
 from .scene import Scene
@@ -26,7 +28,6 @@ def _current_fn(info):
     cur = (info or {}).get("current")
     if cur is None or isinstance(cur, str):
         return None
-    from ..hydro import as_current
     try:
         return as_current(cur)
     except (TypeError, ValueError):

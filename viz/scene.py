@@ -13,6 +13,8 @@ import mujoco
 import numpy as np
 import rerun as rr
 
+from urvm_mj.plant.annotations import parse
+
 THRUST_SCALE = 0.05     # m of arrow per N of thrust (7 N -> 0.35 m, about half the hull length)
 CURRENT_SCALE = 0.5     # m of arrow per m/s of current
 CURRENT_LIFT = 0.45     # the current arrow starts this far above (world -z) the vehicle
@@ -89,7 +91,6 @@ def geom_archetype(m, g, ghost=False):
 
 def _annotations(m):
     """The model's urvm annotations, or None for a model without them (still drawn)."""
-    from ..plant.annotations import parse
     try:
         return parse(m)
     except ValueError:

@@ -3,6 +3,7 @@
 Needs a Vulkan driver: on Debian ``apt-get install -y mesa-vulkan-drivers libvulkan1`` (Mesa's
 lavapipe software rasterizer) and ``WGPU_BACKEND=vulkan``.
 """
+import argparse
 import glob
 import os
 import socket
@@ -10,8 +11,8 @@ import time
 
 import rerun as rr
 
-from .series import TIMELINE
 from .sinks import viewer_executable
+from .time_series import TIMELINE
 
 
 def vulkan_available():
@@ -53,7 +54,6 @@ def screenshots(rrd, shots, *, timeline=TIMELINE, settle=1.5):
 
 def main(argv=None):
     """``python -m urvm_mj.viz.screenshot RRD OUT.png [--time T] [--view NAME]``"""
-    import argparse
     ap = argparse.ArgumentParser(prog="python -m urvm_mj.viz.screenshot", description=main.__doc__)
     ap.add_argument("rrd")
     ap.add_argument("png")

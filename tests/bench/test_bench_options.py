@@ -1,5 +1,5 @@
-"""Bench options are checked by argparse, naming the option (D3 and the low items): nothing runs
-with zero steps, threads, rollout cases (D3: mujoco.rollout with zero cases crashes the process),
+"""Bench options are checked by argparse, naming the option: nothing runs
+with zero steps, threads, rollout cases (mujoco.rollout with zero cases crashes the process),
 repeats or calls, a negative closed-loop time or a zero decimation."""
 import argparse
 import subprocess
@@ -34,7 +34,7 @@ BAD = [
 
 
 @pytest.mark.parametrize("bench, option, value, words", BAD)
-def test_D3_bad_bench_options_are_argparse_errors_naming_the_option(bench, option, value, words, capsys):
+def test_bad_bench_options_are_argparse_errors_naming_the_option(bench, option, value, words, capsys):
     with pytest.raises(SystemExit) as e:
         main(["bench", bench, option, value])
     assert e.value.code == 2
@@ -42,7 +42,7 @@ def test_D3_bad_bench_options_are_argparse_errors_naming_the_option(bench, optio
     assert f"argument {option}: must be {words}, got" in err and value in err
 
 
-def test_D3_zero_rollout_cases_do_not_crash_the_process():
+def test_zero_rollout_cases_do_not_crash_the_process():
     """The command itself (in a subprocess: the crash was a segfault), and the bench function
     called directly with options that bypass argparse."""
     cmd = ["bench", "plant", "--steps", "10", "--repeats", "1", "--batch", "0"]
@@ -51,7 +51,7 @@ def test_D3_zero_rollout_cases_do_not_crash_the_process():
     assert p.returncode == 2 and "argument --batch: must be a whole number >= 1, got 0" in p.stderr
     code = ("import argparse, mujoco, numpy as np\n"
             "from urvm_mj import Plant\n"
-            "from urvm_mj.bench.plant import _rollout\n"
+            "from urvm_mj.bench.plant_bench import _rollout\n"
             "p = Plant()\n"
             "args = argparse.Namespace(batch=0, threads=1, steps=8, repeats=1)\n"
             "_rollout(p.model, np.zeros(p.model.nu), args)\n")
@@ -70,9 +70,9 @@ def test_good_values_still_parse():
 def test_plant_bench_puts_the_dry_rollout_and_the_ratios_beside_the_full_rows():
     """The dry rows the plugin's speed is held to are in the same report: each rollout row carries
     the dry model's rollout and full/dry, and ``ratios`` repeats the rows' own numbers."""
-    from urvm_mj.bench import plant
+    from urvm_mj.bench import plant_bench
     from urvm_mj.plant import backends
-    report = plant.run(argparse.Namespace(steps=8, repeats=1, threads=1, batch=2, closed_loop=0.0))
+    report = plant_bench.run(argparse.Namespace(steps=8, repeats=1, threads=1, batch=2, closed_loop=0.0))
     rows = {(r["integrator"], r["backend"]): r for r in report["rows"]}
     if not backends.native_available()[0]:
         assert report["rollout"] == [] and "native_unavailable" in report
@@ -86,5 +86,5 @@ def test_plant_bench_puts_the_dry_rollout_and_the_ratios_beside_the_full_rows():
         for backend in ("engine", "native"):
             assert q[f"{backend}_over_dry"] == rows[(r["integrator"], backend)]["ratio_to_dry"]
     assert report["targets"] == {"engine_over_dry_at_most": 1.25, "rollout_over_dry_at_least": 0.9}
-    text = plant.table(report)
+    text = plant_bench.table(report)
     assert "full/dry" in text and "ratios rk4: " in text and "engine/dry" in text

@@ -1,4 +1,4 @@
-"""The controller sees only what a Measurement carries (issue 4, item 5)."""
+"""The controller sees only what a Measurement carries (urvm_mj/control/measurement.py)."""
 import dataclasses
 
 import numpy as np

@@ -7,7 +7,7 @@ from dm_env import test_utils
 
 from urvm_mj import env
 from urvm_mj.env.baselines import average_return
-from urvm_mj.env.ee_tracking import EE_TOLERANCE, CentralizedPolicy
+from urvm_mj.env.ee_tracking_task import EE_TOLERANCE, CentralizedPolicy
 
 SHORT = {"time_limit": 0.05}
 

@@ -1,4 +1,4 @@
-"""Env inputs refused with their name (the audit's low items) and env copies that work
+"""Env inputs refused with their name and env copies that work
 independently: complex or string actions, a string random_current, time_limit <= 0 or NaN,
 n_sub_steps = 0, a pilot returning the wrong number of torques; deepcopy / pickle / copy()."""
 import copy

@@ -1,6 +1,6 @@
-"""ee-tracking (issue 16): on the thesis vehicle and on a fully actuated one, the centralized
-controller's end-effector RMS error is below the decentralized one's (both numbers reported); the
-run writes its npz, metrics, figures and a Rerun recording with the desired path."""
+"""ee-tracking (docs/experiments/ee-tracking.md): on the thesis vehicle and on a fully actuated one,
+the centralized controller's end-effector RMS error is below the decentralized one's (both numbers
+reported); the run writes its npz, metrics, figures and a Rerun recording with the desired path."""
 import json
 
 import numpy as np

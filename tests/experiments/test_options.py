@@ -1,4 +1,4 @@
-"""Experiment options checked before stepping (D26 and the low items): durations that give no step,
+"""Experiment options checked before stepping: durations that give no step,
 thruster indices out of range, a constant pilot torque."""
 import numpy as np
 import pytest
@@ -21,7 +21,7 @@ SHORT = dict(progress=False)
     (1e-5, r"duration = 1e-05 s is less than one plant step \(0.001 s\)"),
     (4e-4, r"duration = 0.0004 s is less than one plant step"),
 ])
-def test_D26_fixed_base_duration_refused_with_its_name(duration, match):
+def test_fixed_base_duration_refused_with_its_name(duration, match):
     with pytest.raises(ValueError, match=match):
         fixed_base(duration=duration, **SHORT)
 
@@ -30,13 +30,13 @@ def test_D26_fixed_base_duration_refused_with_its_name(duration, match):
     (mobile_base, {}), (thruster_step, {}), (thruster_control, {}), (station_keeping, {}), (comparative, {}),
     (thruster_step, {"settle": None}),
 ])
-def test_D26_every_experiment_checks_its_duration(run, kw):
+def test_every_experiment_checks_its_duration(run, kw):
     name = "settle" if "settle" in kw else "duration"
     with pytest.raises(ValueError, match=f"{name} = 0.0004 s is less than one plant step"):
         run(**{name: 4e-4}, **SHORT)
 
 
-def test_D26_one_step_is_enough():
+def test_one_step_is_enough():
     r = fixed_base(duration=1e-3, **SHORT)
     c = r.case("fixed")
     np.testing.assert_array_equal(c["t"], [0.0, 1e-3])       # the first and the last sample

@@ -1,4 +1,4 @@
-"""Claiming an experiment's folder (D8, D21) and checking every option before simulating (D26, the
+"""Claiming an experiment's folder and checking every option before simulating (durations, the
 ``rerun`` option): a second run into the same DIR/NAME, an --out that is a file or cannot be
 written, a bad option are refused before anything is simulated; nothing a run wrote is lost."""
 import json
@@ -36,7 +36,7 @@ def _complete(folder):
 
 
 @pytest.mark.parametrize("extra", [[], ["--overwrite"]])
-def test_D8_two_runs_into_one_folder_never_lose_data(tmp_path, extra):
+def test_two_runs_into_one_folder_never_lose_data(tmp_path, extra):
     go = tmp_path / "go"
     runs = [subprocess.Popen([sys.executable, "-c", CLI, str(tmp_path / "out"), str(go), "1.0", *extra],
                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) for _ in range(2)]
@@ -54,7 +54,7 @@ def test_D8_two_runs_into_one_folder_never_lose_data(tmp_path, extra):
     assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["fixed-base"]   # no lock, no staging left
 
 
-def test_D8_a_claimed_folder_is_refused_before_simulating(tmp_path, monkeypatch):
+def test_a_claimed_folder_is_refused_before_simulating(tmp_path, monkeypatch):
     import urvm_mj.experiments.arm_coupling as ac
     ran = []
     monkeypatch.setattr(ac, "fixed_base", lambda **k: ran.append(1))
@@ -68,7 +68,7 @@ def test_D8_a_claimed_folder_is_refused_before_simulating(tmp_path, monkeypatch)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["fixed-base"]
 
 
-def test_D8_a_stale_staging_folder_is_still_cleaned_up(tmp_path):
+def test_a_stale_staging_folder_is_still_cleaned_up(tmp_path):
     stale = tmp_path / ".demo.partial"
     stale.mkdir()
     (stale / "half.npz").write_bytes(b"x")
@@ -86,7 +86,7 @@ def _no_simulation(monkeypatch):
     monkeypatch.setattr(ac, "fixed_base", boom)
 
 
-def test_D21_out_is_a_file_refused_before_the_run(tmp_path, monkeypatch, capsys):
+def test_out_is_a_file_refused_before_the_run(tmp_path, monkeypatch, capsys):
     _no_simulation(monkeypatch)
     f = tmp_path / "results.txt"
     f.write_text("mine")
@@ -99,7 +99,7 @@ def test_D21_out_is_a_file_refused_before_the_run(tmp_path, monkeypatch, capsys)
 
 
 @pytest.mark.parametrize("sub", ["results.txt/sub", "/proc/urvm-mj-cannot-write-here"])
-def test_D21_unwritable_out_refused_before_the_run(tmp_path, monkeypatch, capsys, sub):
+def test_unwritable_out_refused_before_the_run(tmp_path, monkeypatch, capsys, sub):
     _no_simulation(monkeypatch)
     (tmp_path / "results.txt").write_text("mine")
     out = tmp_path / sub
@@ -126,7 +126,7 @@ def test_existing_output_still_refused_and_kept(tmp_path):
     assert (tmp_path / "fixed-base" / "keep.txt").read_text() == "mine"
 
 
-def test_D6_a_failing_recording_costs_the_rrd_not_the_run(tmp_path, monkeypatch, capsys):
+def test_a_failing_recording_costs_the_rrd_not_the_run(tmp_path, monkeypatch, capsys):
     """Beyond an unreachable viewer (a warning in viz.sinks): any error while recording keeps the
     simulated results, and the CLI says so with its own exit code."""
     from urvm_mj import viz

@@ -3,7 +3,7 @@
 The metrics are checked against an independent numpy computation from the raw files and against the
 published no-rotation baselines; the CLI writes the promised folder; a trial folder of one's own
 (DIR/ID, plain or gzipped csv) gives the same numbers as the shipped copy; the slow test is the
-validation itself, on the 12 `_alt_` trials, against the bar of issue 13."""
+validation itself, on the 12 `_alt_` trials: mean pitch RMSE below the authors' simulator's."""
 import gzip
 import json
 import shutil
@@ -124,7 +124,7 @@ def test_cli_refuses_bad_trials(tmp_path, capsys):
 
 @pytest.mark.slow
 def test_validation_on_the_12_alt_trials(tmp_path):
-    """Issue 13's bar: mean pitch RMSE against the IMU over the 12 `_alt_` trials below the authors'
+    """The validation bar: mean pitch RMSE against the IMU over the 12 `_alt_` trials below the authors'
     simulator (2.41 deg), and below half the no-rotation baseline on every trial where the arm moves
     the vehicle (IMU pitch std > 1 deg). Nothing in the model was fitted to these trials."""
     assert main(["experiment", "pool-replay", "--out", str(tmp_path), "--rerun", "none", "--quiet"]) == 0

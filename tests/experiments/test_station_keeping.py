@@ -1,4 +1,5 @@
-"""station-keeping (6.4): the claims of issue 4 on the thesis torques and on two other pilot profiles.
+"""station-keeping (6.4): the claims of docs/experiments/station-keeping.md on the thesis torques and
+on two other pilot profiles.
 
 Durations are shortened (the thesis torque switches at 2 s; 3 s covers both phases); the 10 s
 numbers come from ``urvm-mj experiment station-keeping`` (see the README section)."""

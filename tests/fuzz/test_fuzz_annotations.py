@@ -70,7 +70,7 @@ NONNEG = ("added_mass", "displaced_mass", "drag_coef", "drag_area", "rot_drag_co
 REQUIRED = {"urvm:hull:added_mass", "urvm:hull:displaced_mass", "urvm:arm:added_mass",
             "urvm:arm:displaced_mass", "urvm:thruster"}
 NUMERIC_KEYS = sorted(k for k, (kind, _) in VALID.items() if kind == "numeric")
-# the prefix mistyped in case, punctuation or spacing (D18) must be refused; a misspelt word may be
+# the prefix mistyped in case, punctuation or spacing must be refused; a misspelt word may be
 # another namespace, so either outcome is legal for those (but a refusal must name the key)
 PREFIX_TYPOS = ("URVM:", "Urvm:", "urvm;", "urvm_", "urvm.", "urvm::", " urvm:", "urvm :")
 PREFIX_OTHER = ("urvn:", "urv:")
@@ -235,7 +235,7 @@ def test_valid_model_loads(backend, capfd):
 @pytest.mark.parametrize("typo", PREFIX_TYPOS + ("\turvm:", "  URVM :"))
 def test_every_prefix_typo_is_refused(backend, typo, capfd):
     """Each mistyped prefix on its own, deterministically (the property above samples them); the
-    leading-space ones were silently ignored (D18)."""
+    leading-space ones were once silently ignored."""
     ann = dict(VALID)
     key = typo + "arm:buoyancy_center"
     ann[key] = ann.pop("urvm:arm:buoyancy_center")

@@ -16,7 +16,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
-from urvm_mj.env.batch import BatchEnv
+from urvm_mj.env.batch_env import BatchEnv
 from urvm_mj.env.gym import make_vec
 
 pytestmark = pytest.mark.fuzz

@@ -40,7 +40,7 @@ def _swirl(amp, w):
 
 
 class Swirl(Current):
-    """A user Current subclass with its own __call__ (D14: must not be read as a built-in)."""
+    """A user Current subclass with its own __call__ (must not be read as the built-in it derives from)."""
 
     def __init__(self, amp, w):
         self.fn = _swirl(amp, w)
@@ -143,7 +143,7 @@ both_backends = pytest.mark.skipif(len(BACKENDS) < 2, reason="needs the native p
 @given(fn=valid_fns, n=st.integers(1, 40))
 def test_valid_current_functions_agree_across_backends(fn, n, capfd):
     """Two implementations, one trajectory: a user function (or Current subclass) is evaluated
-    by the native backend exactly as by the Python layer (D14)."""
+    by the native backend exactly as by the Python layer."""
     out = []
     with Quiet(capfd):
         for backend in BACKENDS:
@@ -156,7 +156,7 @@ def test_valid_current_functions_agree_across_backends(fn, n, capfd):
 @both_backends
 @given(fn=valid_fns)
 def test_stateful_current_is_evaluated_at_every_call(fn, capfd):
-    """A function whose output changes between two calls at the same t is called again (D24)."""
+    """A function whose output changes between two calls at the same t is called again."""
     gain = [1.0]
 
     def scaled(t):
@@ -192,7 +192,7 @@ times = st.one_of(st.floats(0, 5), st.sampled_from(SPECIAL + (-1.0, 1e300, "1"))
 @pytest.mark.parametrize("backend", BACKENDS)
 @given(shape=shapes, v=specs, start=times, ramp=times, duration=times)
 def test_builtin_currents(backend, shape, v, start, ramp, duration, capfd):
-    """Constant / Step / Pulse with any fields: refused naming the field, or finite steps (D23), or,
+    """Constant / Step / Pulse with any fields: refused naming the field, or finite steps, or,
     for an absurd velocity only, a reported divergence."""
     with Quiet(capfd):
         try:

@@ -204,7 +204,8 @@ def test_set_state_inputs(plants, backend, field, data, capfd):
             assert np.allclose(s.nu, given_, rtol=1e-12, atol=1e-12 * np.max(np.abs(given_), initial=1.0))
         else:
             assert np.array_equal(getattr(s, field), given_)
-        # the state read back is a fixed point: setting it again changes nothing (D16 at theta = +-pi/2)
+        # the state read back is a fixed point: setting it again changes nothing (also at gimbal lock,
+        # theta = +-pi/2)
         p.set_state(s)
         again = state_vector(p.state)
         assert np.allclose(again, state_vector(s), rtol=1e-12, atol=1e-9), \

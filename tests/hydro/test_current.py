@@ -49,12 +49,12 @@ def test_as_current_and_errors():
     (lambda: Step(start=None), r"Step: start .* real number"),
     (lambda: Constant((np.nan, 0, 0)), r"current velocity .* finite"),
 ])
-def test_D23_non_finite_or_invalid_current_parameters_are_refused(make, match):
+def test_non_finite_or_invalid_current_parameters_are_refused(make, match):
     with pytest.raises(ValueError, match=match):
         make()
 
 
-def test_D14_checked_wraps_exactly_what_is_not_built_in():
+def test_checked_wraps_exactly_what_is_not_built_in():
     from urvm_mj.hydro.current import _Checked, checked
 
     class Mine(Step):
@@ -70,7 +70,7 @@ def test_D14_checked_wraps_exactly_what_is_not_built_in():
     assert checked(f) is f
 
 
-def test_D15_an_exception_of_a_current_function_gets_a_note_naming_it_and_the_time():
+def test_an_exception_of_a_current_function_gets_a_note_naming_it_and_the_time():
     def current(t):
         raise KeyError("no water")
     with pytest.raises(KeyError) as e:

@@ -1,6 +1,6 @@
 import pytest
 
-from urvm_mj.loop import native as cl
+from urvm_mj.loop import compiled_loop as cl
 
 
 @pytest.fixture(autouse=True, scope="package")

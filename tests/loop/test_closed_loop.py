@@ -180,7 +180,7 @@ def test_bad_input_is_refused_by_name():
 @pytest.mark.parametrize("integrator", ["rk4", "euler"])
 @pytest.mark.parametrize("study", ["station-keeping", "comparative"])
 def test_compiled_loop_equals_the_all_python_loop_over_10_s(study, integrator):
-    """Issue 11's check: the compiled loop with the compiled controller against the Python loop with
+    """The compiled loop with the compiled controller against the Python loop with
     the Python controller (the reference of both), 10 s of each run: voltages, s, f_hat and the
     closed-loop states agree to 1e-9 relative."""
     if study == "station-keeping":

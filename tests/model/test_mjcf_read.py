@@ -1,6 +1,6 @@
 """``URVM.from_mjcf``: the one reader of the urvm: annotations (the plant's configuration comes
-from it), the thesis preset as data, the round trip through ``to_mjcf``, and the audit's
-silent-acceptance defects (D5, D17, D18 and the low ones) as clear errors."""
+from it), the thesis preset as data, the round trip through ``to_mjcf``, and what was once accepted
+silently as a clear error: ``<text>`` annotations, which body is the vehicle, typos in the prefix."""
 
 from dataclasses import replace
 
@@ -93,8 +93,8 @@ def test_the_tree_and_its_errors(thesis):
     _both(s, r"body 'link2' has 2 joints")
 
 
-# -- D5: <text> elements ----------------------------------------------------------------------
-def test_D5_text_elements_load_and_drag_geom_selects_the_geom(thesis):
+# -- <text> elements --------------------------------------------------------------------------
+def test_text_elements_load_and_drag_geom_selects_the_geom(thesis):
     s = thesis()
     s.add_text(name="author", data="someone")  # unrelated text: no effect
     assert differences(URVM.from_mjcf(s), URVM.thesis()) == []
@@ -114,8 +114,8 @@ def test_D5_text_elements_load_and_drag_geom_selects_the_geom(thesis):
     _both(s, r"urvm:link1:drag_geom names geom 'hull', which is not a geom of body 'link1'")
 
 
-# -- D17: which body is the vehicle -------------------------------------------------------------
-def test_D17_a_second_free_body_is_not_the_vehicle(thesis):
+# -- which body is the vehicle ------------------------------------------------------------------
+def test_a_second_free_body_is_not_the_vehicle(thesis):
     s = thesis()
     _add_body(s.worldbody, "buoy")  # declared after the vehicle, dry
     s.add_numeric(name="urvm:buoy:dry", data=[1])
@@ -127,7 +127,7 @@ def test_D17_a_second_free_body_is_not_the_vehicle(thesis):
     np.testing.assert_allclose(p.state.eta, [1, 2, 3, 0.1, 0.2, 0.3], atol=1e-12)
 
 
-def test_D17_a_free_body_declared_before_the_vehicle_is_an_error(thesis):
+def test_a_free_body_declared_before_the_vehicle_is_an_error(thesis):
     xml = (
         default_mjcf()
         .read_text()
@@ -145,7 +145,7 @@ def test_D17_a_free_body_declared_before_the_vehicle_is_an_error(thesis):
     )
 
 
-def test_D17_two_candidate_vehicles_is_an_error_naming_them(thesis):
+def test_two_candidate_vehicles_is_an_error_naming_them(thesis):
     s = thesis()
     rov = _add_body(s.worldbody, "rov2")
     s.add_numeric(name="urvm:rov2:dry", data=[1])
@@ -163,7 +163,7 @@ def test_wet_body_outside_the_tree_is_an_error(thesis):
     _both(s, r"body 'buoy': hydrodynamic annotations on a body outside the vehicle's tree .* mark it dry")
 
 
-# -- D18: typos in the prefix ------------------------------------------------------------------
+# -- typos in the prefix -----------------------------------------------------------------------
 @pytest.mark.parametrize(
     "key",
     [
@@ -174,13 +174,13 @@ def test_wet_body_outside_the_tree_is_an_error(thesis):
         "urvm.thruster",
     ],
 )
-def test_D18_a_mistyped_prefix_is_an_error_naming_the_key(thesis, key):
+def test_a_mistyped_prefix_is_an_error_naming_the_key(thesis, key):
     s = thesis()
     s.add_numeric(name=key, data=[1.0])
     _both(s, rf"numeric '{key}' looks like an annotation with a mistyped prefix")
 
 
-def test_D18_unrelated_numerics_are_still_ignored(thesis):
+def test_unrelated_numerics_are_still_ignored(thesis):
     s = thesis()
     s.add_numeric(name="my_tuning_constant", data=[3.0])
     assert differences(URVM.from_mjcf(s), URVM.thesis()) == []

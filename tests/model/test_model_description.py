@@ -14,8 +14,8 @@ from model_helpers import (
 import urvm_mj
 from urvm_mj.hydro import coriolis_wrench
 from urvm_mj.model import URVM, ArticulatedBodyModel, Link, Model, Thruster, Vehicle, dh_links, rnea
-from urvm_mj.model.description import axis_rotation
 from urvm_mj.model.kinematics import hydrodynamic_bias
+from urvm_mj.model.parts import axis_rotation
 
 
 def test_public_names():

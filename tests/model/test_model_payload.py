@@ -3,10 +3,10 @@ same object as a welded child body of the last link (its own inertial and ``urvm
 
 The model merges the payload into the link (transformed inertia and added mass, merged buoyancy,
 drag in the payload's frame); the plant keeps it a separate MuJoCo body and applies the force
-laws to it through its own Jacobian. The native plugin reads the annotations of every body, so
-it applies the payload's hydrodynamics as it is; the Python backend's annotation binding
-(``plant.annotations.parse``) lists the vehicle and links only, so its comparison here extends
-that list with the payload body exactly as ``parse`` would (``_parse_with_payloads``).
+laws to it through its own Jacobian. Both backends apply the payload's hydrodynamics as it is: the
+native plugin reads the annotations of every body, the Python backend's annotation binding
+(``plant.annotations.parse``) lists the payloads beside the vehicle and links
+(``test_both_plants_apply_the_payload_body_annotations``).
 """
 from dataclasses import replace
 
@@ -16,7 +16,8 @@ import pytest
 from model_helpers import assert_close, make_plant, plant_accelerations, random_inputs, random_state
 
 import urvm_mj
-from urvm_mj.control.native import NativeRefused, pack_model
+from urvm_mj.control.backend import NativeRefused
+from urvm_mj.control.compiled_keeper import pack_model
 from urvm_mj.hydro import Constant
 from urvm_mj.model import URVM, ArticulatedBodyModel, Data, Hydro, Model, Payload, aba, rnea
 from urvm_mj.model.crba import dense_forward_dynamics
@@ -241,7 +242,7 @@ def test_compiled_controller_refuses_a_payload_drag_by_name(desc):
 def test_compiled_controller_model_takes_a_payload_without_drag():
     """The compiled ABA on the packed model (merged inertia, added mass, buoyancy) equals the Python
     ABA with the payload (no thrust)."""
-    from urvm_mj.control import native as native_control
+    from urvm_mj.control import compiled_keeper as native_control
     ok, why = native_control.available()
     if not ok:
         pytest.skip(f"compiled controller not available: {why}")

@@ -1,4 +1,4 @@
-"""The controller's ABA against the MuJoCo-hosted plant (the heart of issue 3).
+"""The controller's ABA against the MuJoCo-hosted plant (docs/model.md).
 
 The force laws are shared; what these comparisons check independently is everything around
 them: the articulated-body recursion, frames and kinematics, the added-mass inertia in the

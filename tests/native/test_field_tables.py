@@ -1,4 +1,4 @@
-"""The C parser's tables (src/urvm_hydro.c) against the Python schema, field by field: one set of
+"""The C parser's tables (src/urvm_parse.c) against the Python schema, field by field: one set of
 annotation names and one Healey parameter order, whichever parser reads a file."""
 import pytest
 from native_helpers import requires_native

@@ -1,4 +1,4 @@
-"""Native-only halves of the audit's error defects (the Plant-level ones run on both backends in
+"""Native-only halves of the error checks (the Plant-level ones run on both backends in
 tests/plant/test_errors.py): the C-level current API and the C step loop."""
 import subprocess
 import sys
@@ -12,7 +12,7 @@ from urvm_mj import Plant
 U = dict(tau=[0.5, 0.2, -0.3], voltage=[5.0, 5.0, 1.0, -1.0])
 
 
-def test_D4_native_set_current_with_its_return_value_dropped(tmp_path):
+def test_native_set_current_with_its_return_value_dropped(tmp_path):
     script = tmp_path / "s.py"
     script.write_text(textwrap.dedent("""
         import gc
@@ -44,7 +44,7 @@ def test_D4_native_set_current_with_its_return_value_dropped(tmp_path):
     assert r.stdout.split() == ["True", "(1,", "1)", "0", "0"]   # called, and forgotten with its data
 
 
-def test_D27_native_steps_run_in_chunks_of_a_c_int(monkeypatch):
+def test_native_steps_run_in_chunks_of_a_c_int(monkeypatch):
     from urvm_mj import native
     a = Plant().step(**U, n=10)
     monkeypatch.setattr(native, "_CHUNK", 3)

@@ -295,7 +295,7 @@ def test_c_drag_equals_the_python_force_law_over_wide_velocities():
 
 def test_native_diagnostics_recomputed_in_python_are_the_forces_the_plugin_applied():
     """With the native backend, hydro_wrenches() (and coupling_wrench(), from the same terms) are
-    recomputed with the Python laws (plant/native_layer.py says so). Here they are held against what
+    recomputed with the Python laws (plant/plugin_layer.py says so). Here they are held against what
     the plugin actually applied, at random moving states: the plugin's qfrc_passive (MuJoCo's own
     passive forces are zero on this model: no springs, dampers or fluid) must be
     sum_i J_i^T f_i(recomputed) + M_A qacc (hydro_wrenches' added-mass term includes -M_A,i J_i qacc)

@@ -97,8 +97,8 @@ def test_batch_from_given_states_leaves_the_plant_alone():
         np.testing.assert_allclose(res.nu[k, -1], s.nu, atol=1e-13)
 
 
-def test_D9_a_diverging_case_raises_like_plant_step():
-    """The audit's run: 1e6 V makes Plant.step raise; run_batch must too, naming the case and time."""
+def test_a_diverging_case_raises_like_plant_step():
+    """1e6 V makes Plant.step raise; run_batch must too, naming the case and time."""
     from urvm_mj import SimulationDiverged
     p = Plant()
     with pytest.raises(SimulationDiverged) as alone:
@@ -111,7 +111,7 @@ def test_D9_a_diverging_case_raises_like_plant_step():
     assert np.all(np.abs(e.value.last_state.omega) <= STATE_BOUND)
 
 
-def test_D9_a_case_diverging_at_its_first_step_reports_its_initial_state():
+def test_a_case_diverging_at_its_first_step_reports_its_initial_state():
     from urvm_mj import SimulationDiverged, State
     s = State(nu=[0, 0, 0, 1e154, 0, 0], q=np.zeros(3), qd=np.zeros(3), omega=np.zeros(4), ua=np.zeros(4))
     with pytest.raises(SimulationDiverged, match=r"case 0 of 1, step 1") as e:
@@ -138,12 +138,12 @@ def test_D9_a_case_diverging_at_its_first_step_reports_its_initial_state():
      r"currents\[0\]: a batch current must be a Constant, Step or Pulse"),
     (lambda p: run_batch("plant", 10), r"plants\[0\] must be a urvm_mj.Plant"),
 ])
-def test_D25_bad_batches_are_refused_naming_the_argument(call, match):
+def test_bad_batches_are_refused_naming_the_argument(call, match):
     with pytest.raises(ValueError, match=match):
         call(Plant())
 
 
-def test_D25_a_current_subclass_is_not_a_batch_current():
+def test_a_current_subclass_is_not_a_batch_current():
     class Mine(Step):
         def __call__(self, t):
             return -super().__call__(t)[0], np.zeros(3)

@@ -112,7 +112,7 @@ def test_box_drag_gives_the_published_coefficients_on_the_right_components():
 
 @pytest.mark.parametrize("baseline", ["baseline1", "baseline2", "baseline3"])
 def test_static_equilibrium_matches_the_resting_vehicle(baseline):
-    """Issue 13: arm stowed, vehicle at rest: the model's equilibrium within 1 deg of the measured
+    """Arm stowed, vehicle at rest: the model's equilibrium within 1 deg of the measured
     resting roll and pitch (IMU, whole record)."""
     folder = DATA / "trials"
     imu = pr.read_csv(folder, f"{baseline}_imu", ["time_secs", "w_ori", "x_ori", "y_ori", "z_ori"])

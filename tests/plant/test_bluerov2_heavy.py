@@ -13,7 +13,7 @@ from file_modules import load
 import urvm_mj
 from urvm_mj import env
 from urvm_mj.control import SMCGains
-from urvm_mj.control.smc import DOFS, AxisGains
+from urvm_mj.control.smc import DOFS
 from urvm_mj.env.limits import VOLTAGE_LIMIT, steady_thrust
 from urvm_mj.model import URVM, ArticulatedBodyModel
 from urvm_mj.resources import mjcf_path
@@ -48,21 +48,11 @@ def estimate(desc):
     return desc.estimated(scale=1.6, added_mass_coriolis=False, thrusters=False)
 
 
-def heavy_gains(desc, margin=0.1, n_poses=40):
-    """SMCGains for this vehicle: per DOF, the inertia 1/b_j = 1 / (I0^-1)_jj the SISO law sees (the
-    vehicle's articulated-body inertia, ABA, eq 6.11), bounded over random arm poses of the true and
-    the estimated description, widened by ``margin``; lambda, eta, F and Phi as in the thesis (E.4)."""
-    rng = np.random.default_rng(5)
-    inertia = []
-    for d in (desc, estimate(desc)):
-        model = ArticulatedBodyModel(d)
-        for _ in range(n_poses):
-            s = urvm_mj.State(q=rng.uniform(-np.pi, np.pi, 4), qd=np.zeros(4), omega=np.zeros(8),
-                              ua=np.zeros(8))
-            inertia.append(1.0 / np.diag(np.linalg.inv(model.forward_dynamics(s).I0)))
-    lo, hi = np.min(inertia, axis=0) * (1 - margin), np.max(inertia, axis=0) * (1 + margin)
-    return SMCGains({d: AxisGains(float(lo[j]), float(hi[j]), lam=LAM, boundary_layer=PHI)
-                     for j, d in enumerate(DOFS)})
+def heavy_gains(desc):
+    """SMCGains for this vehicle from its model (``SMCGains.from_model``): the articulated-body
+    inertia bounds over random arm poses of the true and the estimated description, widened by 10 %;
+    lambda, eta, F and Phi as in the thesis (E.4)."""
+    return SMCGains.from_model((desc, estimate(desc)), lam=LAM, boundary_layer=PHI)
 
 
 def test_file_is_the_generated_one_and_parses(desc):

@@ -1,6 +1,6 @@
 """Errors with their cause: what user code raises inside a step is raised from that step, as
 itself, with nothing printed, and the plant is left at its state before the step. Both backends
-(conftest), and the Plant defects of the audit around state and stepping."""
+(conftest), and the Plant's state and stepping checks (step counts, bounds, Euler round trips)."""
 import copy
 import gc
 import subprocess
@@ -42,7 +42,7 @@ def raising_after(t_fail, exc=ZeroDivisionError, once=False):
     return current
 
 
-def test_D15_the_issue_test_zero_division_in_a_current_in_a_fresh_process(tmp_path, plant_backend):
+def test_zero_division_in_a_current_in_a_fresh_process(tmp_path, plant_backend):
     script = tmp_path / "s.py"
     script.write_text(textwrap.dedent("""
         import numpy as np
@@ -65,7 +65,7 @@ def test_D15_the_issue_test_zero_division_in_a_current_in_a_fresh_process(tmp_pa
 
 
 @pytest.mark.parametrize("integrator, t_fail", [("rk4", 0.0104), ("rk4", 0.0109), ("euler", 0.0099)])
-def test_D15_D19_the_failed_step_is_undone(integrator, t_fail):
+def test_the_failed_step_is_undone(integrator, t_fail):
     """The step from t = 0.010 fails (at its RK4 stage t + h/2 or t + h, or Euler's t): the plant is
     back at t = 0.010, with qpos, qvel, act, plugin state and warm start as they were, and the
     derived quantities (qacc, ...) evaluated at that state."""
@@ -93,7 +93,7 @@ def test_D15_D19_the_failed_step_is_undone(integrator, t_fail):
     (lambda t: (np.zeros(3), np.array([0, np.inf, 0])), r"current .* a_f at t=0.00"),
     (lambda t: np.zeros(3), r"current .* must return \(v_f, a_f\).* at t=0.00"),
 ])
-def test_D15_a_current_returning_garbage_is_a_value_error_not_a_divergence(bad, match):
+def test_a_current_returning_garbage_is_a_value_error_not_a_divergence(bad, match):
     ok = {"n": 0}
 
     def current(t):
@@ -105,12 +105,12 @@ def test_D15_a_current_returning_garbage_is_a_value_error_not_a_divergence(bad, 
     assert p.time == pytest.approx(0.001, abs=1e-15)
 
 
-def test_D15_a_plant_with_a_raising_current_is_not_built_on_either_backend():
+def test_a_plant_with_a_raising_current_is_not_built_on_either_backend():
     with pytest.raises(KeyError, match="no current at all"):
         Plant(current=lambda t: {}["no current at all"])
 
 
-def test_D15_errors_from_forward_and_accelerations_and_set_state():
+def test_errors_from_forward_and_accelerations_and_set_state():
     p = Plant(current=raising_after(0.5, RuntimeError))
     before = p.step(n=2).as_vector()
     with pytest.raises(RuntimeError, match="boom"):
@@ -124,7 +124,7 @@ def test_D15_errors_from_forward_and_accelerations_and_set_state():
     p.accelerations()     # nothing left over from the failures
 
 
-def test_D14_a_current_subclass_of_ones_own_is_called():
+def test_a_current_subclass_of_ones_own_is_called():
     class Gusty(Step):
         calls = 0
 
@@ -143,7 +143,7 @@ def test_D14_a_current_subclass_of_ones_own_is_called():
     assert np.sign(s.nu[0]) != np.sign(plain.nu[0])   # the water goes the other way
 
 
-def test_D24_a_stateful_current_is_asked_again_at_the_same_time():
+def test_a_stateful_current_is_asked_again_at_the_same_time():
     flow = {"u": 0.0}
     p = Plant(current=lambda t: (np.array([flow["u"], 0.0, 0.0]), np.zeros(3)))
     a0 = p.accelerations().nu_dot.copy()
@@ -154,7 +154,7 @@ def test_D24_a_stateful_current_is_asked_again_at_the_same_time():
     np.testing.assert_array_equal(a1, Plant(current=Constant((0.8, 0, 0))).accelerations().nu_dot)
 
 
-def test_D20_after_a_divergence_the_outputs_describe_the_restored_state():
+def test_after_a_divergence_the_outputs_describe_the_restored_state():
     p = Plant()
     with pytest.raises(SimulationDiverged):
         p.step(voltage=[1e6] * 4, n=3000)
@@ -166,7 +166,7 @@ def test_D20_after_a_divergence_the_outputs_describe_the_restored_state():
 
 
 @pytest.mark.parametrize("theta", [np.pi / 2, -np.pi / 2, np.pi / 2 - 1e-9, -np.pi / 2 + 1e-12, 0.3])
-def test_D16_euler_round_trip_keeps_the_attitude_at_and_near_gimbal_lock(theta):
+def test_euler_round_trip_keeps_the_attitude_at_and_near_gimbal_lock(theta):
     eta = np.array([0.1, -0.2, 0.3, 0.3, theta, 0.2])
     p = Plant()
     p.set_state(eta=eta)
@@ -183,7 +183,7 @@ def test_D16_euler_round_trip_keeps_the_attitude_at_and_near_gimbal_lock(theta):
         assert p.state.eta[3] == pytest.approx(0.3 - np.sign(theta) * 0.2, abs=1e-15)
 
 
-def test_D16_rotation_to_euler_inverts_euler_to_rotation_everywhere():
+def test_rotation_to_euler_inverts_euler_to_rotation_everywhere():
     rng = np.random.default_rng(16)
     angles = rng.uniform(-np.pi, np.pi, size=(2000, 3))
     angles[:, 1] /= 2
@@ -196,7 +196,7 @@ def test_D16_rotation_to_euler_inverts_euler_to_rotation_everywhere():
         np.testing.assert_allclose(euler_to_rotation(e[3:]), R, atol=5e-15)
 
 
-def test_D22_the_native_mjcf_loads_in_a_fresh_process(tmp_path):
+def test_the_native_mjcf_loads_in_a_fresh_process(tmp_path):
     from urvm_mj.plant.model_io import default_mjcf
     native_xml = default_mjcf().with_name("urvm-native.xml")
     code = f"from urvm_mj import Plant; print(Plant({str(native_xml)!r}).step().t)"
@@ -207,15 +207,15 @@ def test_D22_the_native_mjcf_loads_in_a_fresh_process(tmp_path):
 
 
 @pytest.mark.parametrize("n", [2.7, float("nan"), "10", True, 0, -3, None, 10.0])
-def test_D27_step_n_is_a_whole_number_of_at_least_one(n):
+def test_step_n_is_a_whole_number_of_at_least_one(n):
     p = Plant()
     with pytest.raises(ValueError, match=r"step: n .*(whole number|>= 1)"):
         p.step(n=n)
     assert p.time == 0.0
 
 
-def test_D27_huge_finite_states_are_a_divergence(plant_backend):
-    """Beyond STATE_BOUND the run is over, finite or not (the audit saw 1e124 pass)."""
+def test_huge_finite_states_are_a_divergence(plant_backend):
+    """Beyond STATE_BOUND the run is over, finite or not (1e124 once passed as a state)."""
     if plant_backend == "native":
         from urvm_mj import native
         assert native.state_bound() == STATE_BOUND   # the C step loop and Python agree

@@ -9,8 +9,8 @@ import pytest
 
 from urvm_mj import Plant
 from urvm_mj.model import URVM
+from urvm_mj.plant.mjcf_options import DEFAULTS, MJCFOptionOverridden
 from urvm_mj.plant.model_io import default_mjcf, load_spec
-from urvm_mj.plant.options import DEFAULTS, MJCFOptionOverridden
 from urvm_mj.resources import mjcf_path, shipped_mjcf
 
 RK4, EULER = mujoco.mjtIntegrator.mjINT_RK4, mujoco.mjtIntegrator.mjINT_EULER

@@ -39,7 +39,7 @@ def stepped(p, n=30):
 
 
 @pytest.mark.parametrize("how", ["pickle", "deepcopy", "copy"])
-def test_D1_copies_are_independent_and_step_bit_identically(how):
+def test_copies_are_independent_and_step_bit_identically(how):
     p = Plant(current=Step((0.3, -0.1, 0.0), start=0.01, ramp=0.02))
     p.step(**U, n=7)
     q = {"pickle": lambda: pickle.loads(pickle.dumps(p)), "deepcopy": lambda: copy.deepcopy(p),
@@ -57,7 +57,7 @@ def test_D1_copies_are_independent_and_step_bit_identically(how):
     np.testing.assert_array_equal(stepped(q, 10), q.state.as_vector())
 
 
-def test_D1_copy_of_an_mjspec_plant_and_fixed_base(thesis):
+def test_copy_of_an_mjspec_plant_and_fixed_base(thesis):
     s = thesis()
     s.body("link2").mass = 1.3
     p = Plant(s, fixed_base=True, integrator="euler", timestep=0.002, drag=False)
@@ -69,7 +69,7 @@ def test_D1_copy_of_an_mjspec_plant_and_fixed_base(thesis):
                                       copy.deepcopy(p).step(tau=[0.5, -0.2, 0.1], n=20).as_vector())
 
 
-def test_D13_a_copied_python_or_native_plant_keeps_hydrodynamics_and_thrusters():
+def test_a_copied_python_or_native_plant_keeps_hydrodynamics_and_thrusters():
     """The copy's thrusters spin up and its vehicle is buoyant, as the original's (not a dry fall)."""
     p = Plant()
     q = pickle.loads(pickle.dumps(p))
@@ -84,7 +84,7 @@ def test_D13_a_copied_python_or_native_plant_keeps_hydrodynamics_and_thrusters()
     assert abs(dry.step(n=200).eta[2] - a.eta[2]) > 1e-3    # and it is not the dry fall
 
 
-def test_D1_a_plant_with_an_unpicklable_current_refuses_clearly():
+def test_a_plant_with_an_unpicklable_current_refuses_clearly():
     p = Plant(current=lambda t: (np.zeros(3), np.zeros(3)))
     with pytest.raises(TypeError, match=r"cannot be pickled: its current .*lambda"):
         pickle.dumps(p)
@@ -92,7 +92,7 @@ def test_D1_a_plant_with_an_unpicklable_current_refuses_clearly():
     np.testing.assert_array_equal(stepped(q), stepped(p))
 
 
-def test_D1_a_pickle_carries_its_model_not_a_file_name(tmp_path):
+def test_a_pickle_carries_its_model_not_a_file_name(tmp_path):
     """Unpickling rebuilds the model that was pickled, even if its MJCF file changed meanwhile."""
     from urvm_mj.plant.model_io import default_mjcf
     f = tmp_path / "urvm.xml"
@@ -104,15 +104,15 @@ def test_D1_a_pickle_carries_its_model_not_a_file_name(tmp_path):
     np.testing.assert_array_equal(stepped(q), stepped(p))
 
 
-def test_D1_pickle_round_trip_and_gc_in_a_fresh_process(tmp_path):
+def test_pickle_round_trip_and_gc_in_a_fresh_process(tmp_path):
     out = run_clean("""
         import copy, gc, pickle
         import numpy as np
         from urvm_mj import Plant
         p = Plant(); p.step(n=5)
         q = pickle.loads(pickle.dumps(p)); del q; gc.collect()
-        p.step(n=10)                                  # the audit's segfault
-        r = pickle.loads(pickle.dumps(p))             # the audit's double free at exit
+        p.step(n=10)                                  # once a segfault
+        r = pickle.loads(pickle.dumps(p))             # once a double free at exit
         c = copy.deepcopy(p)
         a = p.step(voltage=[5, 5, 0, 0], n=50).as_vector()
         print(np.array_equal(a, r.step(voltage=[5, 5, 0, 0], n=50).as_vector()),
@@ -121,7 +121,7 @@ def test_D1_pickle_round_trip_and_gc_in_a_fresh_process(tmp_path):
     assert out.split() == ["True", "True"]
 
 
-def test_D1_D11_a_plant_through_a_spawn_pool_and_a_divergence_back(tmp_path):
+def test_a_plant_through_a_spawn_pool_and_a_divergence_back(tmp_path):
     out = run_clean("""
         import multiprocessing as mp
         import numpy as np
@@ -148,7 +148,7 @@ def test_D1_D11_a_plant_through_a_spawn_pool_and_a_divergence_back(tmp_path):
     assert out.split() == ["diverged", "True", "True", "True"]
 
 
-def test_D11_simulation_diverged_pickles():
+def test_simulation_diverged_pickles():
     s = State(t=0.5, eta=np.arange(6.0), nu=np.ones(6), q=[0.1], qd=[0.2], omega=[1.0], ua=[0.0])
     e = SimulationDiverged(0.501, s, "non-finite accelerations")
     f = pickle.loads(pickle.dumps(e))

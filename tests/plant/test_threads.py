@@ -1,9 +1,10 @@
-"""Both backends built, stepped and freed from many threads at once (issue 15, D2, D12).
+"""Both backends built, stepped and freed from many threads at once.
 
 MuJoCo's passive/actuator callbacks are process-global; the Python layer's are routed by model
 (``urvm_mj.plant.dispatch``), so a Python-backend Plant in one thread can never disturb a native
 Plant, a ``mujoco.rollout`` or a compilation in another, and every trajectory equals its serial run
-bit for bit. The crash of D2 killed the interpreter, so those runs happen in subprocesses.
+bit for bit. Mixing the backends across threads once crashed the interpreter, so those runs happen in
+subprocesses.
 """
 import copy
 import os
@@ -79,9 +80,10 @@ def _run_script(code, env=None):
     return r.stdout
 
 
-def test_D2_mixed_backends_in_threads(native):
-    """The audit's reproduction, three times in one process, plus the same against serial runs: no
-    "ERROR: Python exception raised", nothing on stderr, both trajectories equal to serial ones."""
+def test_mixed_backends_in_threads(native):
+    """A native and a Python-backend Plant stepped in two threads, three times in one process, plus
+    the same against serial runs: no "ERROR: Python exception raised", nothing on stderr, both
+    trajectories equal to serial ones."""
     out = _run_script("""
         import threading
         import numpy as np
@@ -112,7 +114,7 @@ def test_D2_mixed_backends_in_threads(native):
     assert out.strip() == "ok"
 
 
-def test_D12_python_plants_in_threads_equal_serial():
+def test_python_plants_in_threads_equal_serial():
     n = 150
     serial = [_trajectory("python", k, n) for k in range(2)]
     threaded = _in_threads([lambda k=k: _trajectory("python", k, n) for k in range(2)], 2)
@@ -122,7 +124,7 @@ def test_D12_python_plants_in_threads_equal_serial():
 
 
 def test_8_threads_x_20_python_plants_created_stepped_dropped_equal_serial():
-    """Issue 15: 8 threads x 20 Python-backend Plants, each created, stepped and dropped inside its
+    """8 threads x 20 Python-backend Plants, each created, stepped and dropped inside its
     thread while the others do the same: no error, every result bit-equal to its serial run."""
     n_threads, per_thread, n_steps = 8, 20, 8
     jobs = [lambda k=k: _trajectory("python", k, n_steps) for k in range(n_threads * per_thread)]
@@ -190,7 +192,7 @@ def test_python_fallback_without_the_native_library():
         import numpy as np
         from urvm_mj import Plant
         from urvm_mj.plant import dispatch, backends
-        from urvm_mj.plant.options import MJCFOptionOverridden
+        from urvm_mj.plant.mjcf_options import MJCFOptionOverridden
         assert not backends.native_available()[0] and not dispatch.c_dispatch()
         # Euler (fast) over urvm.xml's RK4 is said with a warning; the quiet asked for here is the threads'
         warnings.simplefilter("ignore", MJCFOptionOverridden)

@@ -7,7 +7,7 @@ from urvm_mj.experiments.output import ExperimentOutput
 from urvm_mj.state import euler_to_rotation, quat_to_rotation
 from urvm_mj.viz import paths
 from urvm_mj.viz import scene as scn
-from urvm_mj.viz import series as ser
+from urvm_mj.viz import time_series as ser
 
 
 def _quat_xyzw_to_R(q):

@@ -1,4 +1,4 @@
-"""A Rerun viewer that cannot be reached never costs the data nor hangs (D6, D7, D10): a stale
+"""A Rerun viewer that cannot be reached never costs the data nor hangs: a stale
 DISPLAY with ``spawn``, a taken port with ``serve``, a viewer gone by ``close()``. The results are
 written, the failing sink is named with what to do, the exit code is 0, and it takes seconds."""
 import os
@@ -59,7 +59,7 @@ def _env(**over):
     return env
 
 
-def test_D6_spawn_with_a_stale_display_keeps_the_results(tmp_path, read):
+def test_spawn_with_a_stale_display_keeps_the_results(tmp_path, read):
     display = _stale_display()
     p, wall = _cli(tmp_path, "--rerun", "spawn", env=_env(DISPLAY=display))
     assert p.returncode == 0, p.stderr
@@ -70,7 +70,7 @@ def test_D6_spawn_with_a_stale_display_keeps_the_results(tmp_path, read):
     _results_complete(tmp_path / "fixed-base", read)
 
 
-def test_D6_a_spawned_viewer_that_never_listens_falls_back_to_the_file(tmp_path, fixed, read, monkeypatch,
+def test_a_spawned_viewer_that_never_listens_falls_back_to_the_file(tmp_path, fixed, read, monkeypatch,
                                                                       capsys):
     """Past the display check (it cannot tell every broken display): the real viewer is spawned,
     cannot open a window and exits; we notice it is not listening (or, when it listened for a
@@ -90,7 +90,7 @@ def test_D6_a_spawned_viewer_that_never_listens_falls_back_to_the_file(tmp_path,
     np.testing.assert_array_equal(np.array(q1)[:, 0], fixed.case("fixed")["q"][:, 0])
 
 
-def test_D7_serve_with_the_port_taken_keeps_the_results(tmp_path, read):
+def test_serve_with_the_port_taken_keeps_the_results(tmp_path, read):
     with socket.socket() as s:
         try:
             s.bind(("127.0.0.1", sinks.GRPC_PORT))
@@ -104,7 +104,7 @@ def test_D7_serve_with_the_port_taken_keeps_the_results(tmp_path, read):
     _results_complete(tmp_path / "fixed-base", read)
 
 
-def test_D7_a_server_that_fails_at_close_is_reported_not_raised(tmp_path, fixed, read, monkeypatch, capsys):
+def test_a_server_that_fails_at_close_is_reported_not_raised(tmp_path, fixed, read, monkeypatch, capsys):
     """The port check passed but the server could not listen after all (taken in between)."""
     monkeypatch.setattr(sinks, "port_free", lambda port, host="0.0.0.0": True)
     with socket.socket() as s:
@@ -129,7 +129,7 @@ def _logged_run(path, **kw):
     return plant, time.perf_counter() - t0
 
 
-def test_D10_plantlogger_with_a_stale_display_closes_promptly(tmp_path, read, monkeypatch, capsys):
+def test_plantlogger_with_a_stale_display_closes_promptly(tmp_path, read, monkeypatch, capsys):
     monkeypatch.setenv("DISPLAY", _stale_display())
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
     _, wall = _logged_run(tmp_path / "run.rrd")
@@ -139,7 +139,7 @@ def test_D10_plantlogger_with_a_stale_display_closes_promptly(tmp_path, read, mo
     assert len(ts) == 10
 
 
-def test_D10_a_viewer_gone_by_close_costs_a_bounded_wait(tmp_path, read, monkeypatch, capsys):
+def test_a_viewer_gone_by_close_costs_a_bounded_wait(tmp_path, read, monkeypatch, capsys):
     """The viewer was there at spawn and is gone (nothing listens on its port): rerun's own flush
     would wait for it forever; ours gives up after FLUSH_TIMEOUT and the file is complete."""
     monkeypatch.setenv("DISPLAY", ":0")
@@ -156,7 +156,7 @@ def test_D10_a_viewer_gone_by_close_costs_a_bounded_wait(tmp_path, read, monkeyp
     assert len(ts) == 10
 
 
-def test_D6_display_probe_tells_a_live_x_server_from_a_stale_one():
+def test_display_probe_tells_a_live_x_server_from_a_stale_one():
     """A listening socket where X would be (the TCP port 6000 + N, and Linux's abstract unix
     socket) answers; the same display without it does not; an unparsable one is not judged."""
     for n in range(150, 200):
@@ -179,7 +179,7 @@ def test_D6_display_probe_tells_a_live_x_server_from_a_stale_one():
     assert sinks.x_server_answers("/private/tmp/com.apple.launchd.x/org.xquartz:0")
 
 
-def test_D10_a_paced_stream_whose_viewer_is_gone_finishes_as_a_file(tmp_path, fixed, read, monkeypatch,
+def test_a_paced_stream_whose_viewer_is_gone_finishes_as_a_file(tmp_path, fixed, read, monkeypatch,
                                                                      capsys):
     """realtime=True flushes every slice: the first failing flush is reported (once), the rest of
     the run goes to the file without pacing or further waits."""

@@ -1,32 +1,15 @@
 """Benchmarks (``urvm-mj bench NAME``). Each module has ``add_arguments(parser)`` and
 ``run(args) -> dict`` (the JSON report) and ``table(report) -> str`` (the printed table).
 Speeds are reported as ratios measured in one run: these machines are shared and noisy."""
-import argparse
-import math
+from . import aba_bench, control_bench, plant_bench, replay_bench, viz_bench
+from .arguments import number
 
 BENCHES = {
-    "plant": "urvm_mj.bench.plant",
-    "aba": "urvm_mj.bench.aba",
-    "viz": "urvm_mj.bench.viz",
-    "control": "urvm_mj.bench.control",
-    "replay": "urvm_mj.bench.replay",
+    "plant": plant_bench,
+    "aba": aba_bench,
+    "viz": viz_bench,
+    "control": control_bench,
+    "replay": replay_bench,
 }
 
-
-def number(kind=int, minimum=1, *, above=False):
-    """An argparse ``type`` for a finite ``kind`` (int or float) >= ``minimum`` (> with ``above``):
-    a bad value is refused by argparse, naming the option (``argument --steps: must be >= 1, got 0``)
-    instead of failing later in the bench (zero rollout cases crash mujoco.rollout)."""
-    word = "a whole number" if kind is int else "a number"
-    bound = f"> {minimum}" if above else f">= {minimum}"
-
-    def parse(text):
-        try:
-            v = kind(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"must be {word} {bound}, got {text!r}") from None
-        if not math.isfinite(v) or v < minimum or (above and v == minimum):
-            raise argparse.ArgumentTypeError(f"must be {word} {bound}, got {text}")
-        return v
-    parse.__name__ = kind.__name__    # argparse names the type in its own messages
-    return parse
+__all__ = ["BENCHES", "number"]

@@ -7,9 +7,10 @@ from .allocation import EvenSplit, PseudoInverse, allocator
 from .measurement import Measurement
 from .newton_euler import NewtonEulerPredictor
 from .payload import PayloadEstimate, PayloadEstimator
+from .predictors import ABAPredictor
 from .smc import DOFS, AxisGains, SMCGains, dof_index, sliding_acceleration, sliding_mode
-from .station_keeper import ABAPredictor, StationKeeper, ThrusterDriver, pose_error_body, pose_errors_body
-from .thruster_control import ThrustController, ThrustUnreachable, thrust_inverse, zoh_feedback_gain
+from .station_keeper import StationKeeper, ThrusterDriver, pose_error_body, pose_errors_body
+from .thruster_law import ThrustController, ThrustUnreachable, thrust_inverse, zoh_feedback_gain
 
 __all__ = ["allocation", "EvenSplit", "PseudoInverse", "allocator", "Measurement", "NewtonEulerPredictor",
            "DOFS", "dof_index", "AxisGains", "SMCGains", "sliding_acceleration", "sliding_mode",

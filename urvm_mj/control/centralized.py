@@ -42,12 +42,11 @@ limit are clipped.
 
 Output: thrusts -> voltages through the model-based thruster controller (``ThrusterDriver``'s,
 eq 6.40-6.45) or, for an ideal fully actuated vehicle (``vehicle_actuation="wrench"``), the body
-wrench at the CoM directly. This module is the Python reference; ``native_centralized.py`` runs the
+wrench at the CoM directly. This module is the Python reference; ``compiled_centralized.py`` runs the
 same update compiled (``backend``).
 """
 import math
 from dataclasses import dataclass, field
-from typing import Optional
 
 import numpy as np
 
@@ -55,6 +54,9 @@ from ..checks import scalar, vector
 from ..model import Data, Model, crba, rnea
 from ..model.spatial import crf, crm, quat_of_rotation
 from ..state import euler_to_rotation
+from .backend import select_backend
+from .command import Command
+from .compiled_centralized import NativeCentralized
 from .smc import DOFS, dof_index
 from .station_keeper import ThrusterDriver
 
@@ -221,16 +223,6 @@ class CentralizedGains:
         return self.joints
 
 
-@dataclass(frozen=True)
-class Command:
-    """One control output: joint torques (N m), thruster voltages (V, None for a wrench actuator),
-    thrusts (N, None for a wrench actuator), the vehicle wrench at the CoM the thrusts give."""
-    tau: np.ndarray
-    voltage: Optional[np.ndarray]
-    thrust: Optional[np.ndarray]
-    wrench: np.ndarray
-
-
 # -- the controller --------------------------------------------------------------------------------
 class CentralizedSMC:
     """controller(measurement) -> Command, recomputed every ``period`` s and held between.
@@ -242,7 +234,7 @@ class CentralizedSMC:
     joints; ``redundancy.TaskPriorityReference`` for an end-effector task). vehicle_actuation:
     "thrusters" (voltages out) or "wrench" (an ideal fully actuated vehicle: the CoM wrench out).
     thrust_limit (N), torque_limit (N m): symmetric clips of u. voltage_limit, k_fb: the thruster
-    controller's (eq 6.44-6.45). backend: "native" (the compiled update, ``native_centralized.py``;
+    controller's (eq 6.44-6.45). backend: "native" (the compiled update, ``compiled_centralized.py``;
     NativeUnavailable or NativeRefused naming why when it cannot), "python" (this module), or None
     (native when the library is built and takes the configuration, else Python); ``backend`` and
     ``backend_note`` say which runs and why. Both give the same Command and ``last`` (to rounding)."""
@@ -292,8 +284,6 @@ class CentralizedSMC:
         if not callable(self.reference):
             raise ValueError(f"CentralizedSMC: reference must be callable (t, measurement) -> Reference, "
                              f"got {self.reference!r}")
-        from .native import select_backend
-        from .native_centralized import NativeCentralized
         self._native, self.backend, self.backend_note = select_backend(
             lambda: NativeCentralized(self), backend, "CentralizedSMC")
         self.reset()

@@ -1,4 +1,4 @@
-"""What the controller may see (issue 4, item 5), and the one place that reads it from a Plant.
+"""What the controller may see, and the one place that reads it from a Plant.
 
 A ``Measurement`` holds: time, vehicle pose eta and velocity nu, joint positions q and rates qd,
 the joint torques the pilot commanded, the propeller rates Omega, and the current (v_f, a_f)
@@ -11,7 +11,7 @@ from typing import Optional
 
 import numpy as np
 
-from ..checks import vector
+from ..checks import STATE_BOUND, vector
 from ..state import State
 
 
@@ -65,3 +65,15 @@ class Measurement:
 
     def current_or_still(self):
         return self.current if self.current is not None else (np.zeros(3), np.zeros(3))
+
+
+def refuse_diverged(m, cause):
+    """After a failed controller update at Measurement ``m``: if a measured value is beyond
+    STATE_BOUND (a state the plant reports as diverged, e.g. a 1e300 rad/s joint rate) raise a
+    ValueError naming it, the failure as its cause. Checked only on failure, so that the update stays
+    as fast as it was; the Python and the compiled keeper raise it alike."""
+    for name in ("eta", "nu", "q", "qd", "tau", "omega"):
+        x = np.asarray(getattr(m, name), dtype=float)
+        if x.size and float(np.max(np.abs(x))) > STATE_BOUND:
+            raise ValueError(f"StationKeeper: Measurement.{name} = {x.tolist()} is beyond "
+                             f"{STATE_BOUND:g} (a diverged state); no control is computed from it") from cause

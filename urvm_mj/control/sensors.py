@@ -1,4 +1,4 @@
-"""Sensors on the Measurement (issue 12, item 2): what the controller sees of the true state.
+"""Sensors on the Measurement: what the controller sees of the true state.
 
 Seven channels, each a slice of the flat truth vector [eta 6, nu 6, q n, qd n, omega h]:
 ``position`` (eta x y z), ``attitude`` (eta phi theta psi), ``linear_velocity`` (nu u v w),
@@ -31,6 +31,9 @@ from dataclasses import dataclass
 from typing import Optional
 
 import numpy as np
+
+from ..native import NativeUnavailable, load
+from .measurement import Measurement
 
 CHANNELS = ("position", "attitude", "linear_velocity", "angular_velocity", "joint_positions", "joint_rates",
             "propeller_rates")
@@ -198,7 +201,6 @@ class Sensors:
         state here if ``apply`` ran last, and ``apply`` takes the twin's back if the compiled loop did
         (so a run continued on the other backend senses the same numbers)."""
         if self._native is None:
-            from ..native import NativeUnavailable
             try:
                 self._native = NativeSensors(self)
             except (NativeUnavailable, AttributeError):     # not built, or built without the sensors
@@ -336,7 +338,6 @@ class Sensors:
     def measure(self, m):
         """The Measurement the controller sees: ``apply`` at m.t on (eta, nu, q, qd, omega); the pilot's
         torques and the current (the scenario's knowledge, not a sensor) pass unchanged."""
-        from .measurement import Measurement
         y = self.apply(m.t, self.truth(m))
         s = self.slices
         return Measurement(t=m.t, eta=y[:6], nu=y[6:12], q=y[s["joint_positions"]], qd=y[s["joint_rates"]],
@@ -399,7 +400,6 @@ class NativeSensors:
     """The C port (urvm_sensors.c) of a Sensors, through ctypes; the same ``reset``/``apply``."""
 
     def __init__(self, sensors):
-        from ..native import load
         self.lib = load()
         _signatures(self.lib)
         self.size = sensors.size

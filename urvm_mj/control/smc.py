@@ -23,6 +23,8 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ..checks import scalar
+from ..model import ArticulatedBodyModel
+from ..state import State
 
 DOFS = ("x", "y", "z", "phi", "theta", "psi")   # the vehicle DOFs, in the order of eta and nu
 
@@ -135,6 +137,29 @@ class SMCGains:
         """A copy with fields changed (e.g. boundary_layer=0.01), for all DOFs or for the DOFs named."""
         names = self._axes if dofs is None else ((dofs,) if isinstance(dofs, str) else dofs)
         return SMCGains({d: (replace(g, **changes) if d in names else g) for d, g in self._axes.items()})
+
+    @classmethod
+    def from_model(cls, descs, dofs=DOFS, margin=0.1, n_poses=40, seed=5, **axis):
+        """Gains for any vehicle from its model: per DOF j, the inertia 1/b_j = 1 / (I0^-1)_jj the
+        SISO law sees (the vehicle's articulated-body inertia at rest, ABA, eq 6.11), bounded over
+        ``n_poses`` joint poses drawn uniformly in [-pi, pi] (seeded) for each description of
+        ``descs`` (one ``URVM`` or several, e.g. the true and the estimated one) and widened by
+        ``margin`` on both sides; ``axis`` sets the other AxisGains fields (lam, boundary_layer ...),
+        the thesis' (E.4) by default. This is how E.4's bounds are made for the thesis vehicle."""
+        descs = (descs,) if hasattr(descs, "links") else tuple(descs)
+        margin = scalar(margin, "SMCGains.from_model: margin", nonneg=True)
+        if margin >= 1:
+            raise ValueError(f"SMCGains.from_model: margin must be < 1 (a fraction), got {margin}")
+        rng = np.random.default_rng(seed)
+        inertia = []
+        for d in descs:
+            model = ArticulatedBodyModel(d)
+            n, h = len(d.links), len(d.thrusters)
+            for _ in range(int(n_poses)):
+                s = State(q=rng.uniform(-np.pi, np.pi, n), qd=np.zeros(n), omega=np.zeros(h), ua=np.zeros(h))
+                inertia.append(1.0 / np.diag(np.linalg.inv(model.forward_dynamics(s).I0)))
+        lo, hi = np.min(inertia, axis=0) * (1 - margin), np.max(inertia, axis=0) * (1 + margin)
+        return cls({d: AxisGains(float(lo[dof_index(d)]), float(hi[dof_index(d)]), **axis) for d in dofs})
 
     @classmethod
     def thesis(cls):

@@ -13,13 +13,18 @@ import math
 
 import numpy as np
 
-from ..checks import STATE_BOUND, scalar, vector
+from ..checks import scalar, vector
+from ..model import ArticulatedBodyModel
 from ..spatial3 import cross
 from ..state import components, euler_to_rotation, ufunc
 from .allocation import allocator
+from .backend import select_backend
+from .compiled_keeper import NativeKeeper
+from .measurement import refuse_diverged
 from .newton_euler import NewtonEulerPredictor
+from .predictors import ABAPredictor
 from .smc import DOFS, MissingGains, SMCGains, dof_index, sliding_acceleration
-from .thruster_control import ThrustController
+from .thruster_law import ThrustController
 
 
 def pose_error_body(eta, eta_d):
@@ -86,24 +91,6 @@ class ThrusterDriver:
         return self.thrusters.last
 
 
-class ABAPredictor:
-    """f_hat = nu_dot of the articulated-body model at zero control (eq 6.9)."""
-
-    def __init__(self, model):
-        self.model = model
-        self.last = {}
-
-    def acceleration(self, m):
-        out = self.model.forward_dynamics(m.state(), tau=m.tau, voltage=None, wrench=None,
-                                          current=m.current_or_still())
-        self.last = {"I0": out.I0}
-        return np.asarray(out.nu_dot, dtype=float)
-
-    def inverse_inertia(self):
-        """I0^-1 (last call): the articulated response nu_dot = I0^-1 f0 to a control wrench f0."""
-        return np.linalg.inv(self.last["I0"])
-
-
 def controlled_dofs(dofs, gains):
     """``dofs`` as a tuple of distinct vehicle DOF names that ``gains`` has gains for; anything else
     refused naming ``dofs`` (a string is refused, not read letter by letter)."""
@@ -135,7 +122,7 @@ class StationKeeper:
     "model" (not in the thesis: the controlled DOFs' wrench u_C solves [B]_CC u_C = a_c with B the
     model's response to a control wrench, I0^-1 for "aba", M_v^-1 for "newton-euler"; the gains'
     beta, eta, F, Phi, lambda still set k and s. It separates model quality from the b_hat choice).
-    backend: "native" (the compiled update, ``control/native.py``; NativeUnavailable or NativeRefused
+    backend: "native" (the compiled update, ``control/compiled_keeper.py``; NativeUnavailable or NativeRefused
     naming why when it cannot run), "python" (this module, the reference), or None (default: native
     when the library is built and takes the configuration, else Python). ``backend`` and
     ``backend_note`` say which runs and why. Both give the same voltages and ``last`` (to rounding).
@@ -145,7 +132,6 @@ class StationKeeper:
                  target=None, layout=None, voltage_limit=None, thrust_limit=None, k_fb=-1.0,
                  discrete_gain=True,
                  inertia="gains", backend=None):
-        from ..model import ArticulatedBodyModel
         self.gains = SMCGains.thesis() if gains is None else gains
         self.dofs = controlled_dofs(dofs, self.gains)
         self.idx = np.array([dof_index(d) for d in self.dofs], dtype=int)
@@ -172,11 +158,12 @@ class StationKeeper:
                                                            default_zero=False)
         self._native = None
         self.reset()
-        self._native, self.backend, self.backend_note = _select_backend(self, backend)
+        self._native, self.backend, self.backend_note = select_backend(
+            lambda: NativeKeeper(self), backend, "StationKeeper")
 
     @property
     def compiled(self):
-        """The compiled update (``control.native.NativeKeeper``) this keeper runs, None on the Python
+        """The compiled update (``control.compiled_keeper.NativeKeeper``) this keeper runs, None on the Python
         backend: ``urvm_mj.loop`` steps it from C."""
         return self._native
 
@@ -196,10 +183,10 @@ class StationKeeper:
         try:
             v = self._native(self, m) if self._native is not None else self._python_call(m)
         except ValueError as e:
-            _refuse_absurd(m, e)
+            refuse_diverged(m, e)
             raise
         if not all(map(math.isfinite, v.tolist())):   # no silent inf: name the measurement that caused it
-            _refuse_absurd(m, None)
+            refuse_diverged(m, None)
             raise ValueError(f"StationKeeper: non-finite voltages {v.tolist()} at t = {m.t} s")
         return v
 
@@ -249,19 +236,3 @@ class StationKeeper:
                      "omega_d": d["omega_d"], "voltage": volts}
         return volts
 
-
-def _refuse_absurd(m, cause):
-    """After a failed update: if a measured value is beyond STATE_BOUND (a state the plant reports as
-    diverged, e.g. a 1e300 rad/s joint rate) raise a ValueError naming it, the failure as its cause.
-    Checked only on failure, so that the update stays as fast as it was."""
-    for name in ("eta", "nu", "q", "qd", "tau", "omega"):
-        x = np.asarray(getattr(m, name), dtype=float)
-        if x.size and float(np.max(np.abs(x))) > STATE_BOUND:
-            raise ValueError(f"StationKeeper: Measurement.{name} = {x.tolist()} is beyond "
-                             f"{STATE_BOUND:g} (a diverged state); no control is computed from it") from cause
-
-
-def _select_backend(keeper, backend):
-    """(NativeKeeper or None, "native" | "python", why not native): ``control.native.select_backend``."""
-    from .native import NativeKeeper, select_backend
-    return select_backend(lambda: NativeKeeper(keeper), backend, "StationKeeper")

@@ -16,10 +16,11 @@ import os
 if "MUJOCO_GL" not in os.environ and not os.environ.get("DISPLAY"):
     os.environ["MUJOCO_GL"] = "egl"   # headless: render offscreen instead of failing on GLFW
 
-from .batch import BatchEnv  # noqa: E402
-from .ee_tracking import EETracking, ee_tracking  # noqa: E402
+from .batch_env import BatchEnv  # noqa: E402
+from .ee_tracking_task import EETracking, ee_tracking  # noqa: E402
 from .limits import TORQUE_LIMIT, VOLTAGE_LIMIT, steady_thrust, wrench_bounds  # noqa: E402
 from .physics import URVMPhysics  # noqa: E402
+from .suite import TASKS, load  # noqa: E402
 from .tasks import (  # noqa: E402
     CONTROL_TIMESTEP,
     DEFAULT_TIME_LIMIT,
@@ -31,26 +32,6 @@ from .tasks import (  # noqa: E402
     station_keeping,
     station_keeping_wrench,
 )
-
-_FACTORIES = {
-    "station_keeping": station_keeping,
-    "station_keeping_wrench": station_keeping_wrench,
-    "reach": reach,
-    "ee_tracking": ee_tracking,
-}
-TASKS = tuple(_FACTORIES)
-
-
-def load(task_name, *, task_kwargs=None, environment_kwargs=None):
-    """A ``dm_control.rl.control.Environment`` for ``task_name`` (one of ``TASKS``), like
-    ``dm_control.suite.load``. task_kwargs go to the task factory (``random`` seed, ``pilot``,
-    ``current``, ``random_current``, ``plant``, ``integrator``, ``loop``, ...); environment_kwargs to
-    ``control.Environment`` (``time_limit``, ``control_timestep``, ``n_sub_steps``,
-    ``flat_observation``)."""
-    if task_name not in _FACTORIES:
-        raise ValueError(f"unknown task {task_name!r}; available: {', '.join(TASKS)}")
-    return _FACTORIES[task_name](**(task_kwargs or {}), environment_kwargs=environment_kwargs)
-
 
 __all__ = ["TASKS", "load", "URVMPhysics", "StationKeeping", "StationKeepingWrench", "Reach",
            "station_keeping", "station_keeping_wrench", "reach", "measurements", "CONTROL_TIMESTEP",

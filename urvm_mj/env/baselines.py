@@ -20,8 +20,10 @@ import json
 
 import numpy as np
 
-from . import load
-from .ee_tracking import CentralizedPolicy
+from ..control import StationKeeper
+from ..model import URVM
+from .ee_tracking_task import CentralizedPolicy
+from .suite import load
 from .tasks import observed_measurement
 
 
@@ -37,8 +39,6 @@ class SMCPolicy:
     thruster voltages (its own ThrusterDriver then runs at the control timestep)."""
 
     def __init__(self, environment, desc=None, model="aba", gains=None, allocation="even"):
-        from ..control import StationKeeper
-        from ..model import URVM
         self.desc = URVM.thesis().estimated() if desc is None else desc
         self.dt = environment.control_timestep()
         self.spec = environment.action_spec()

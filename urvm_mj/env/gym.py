@@ -21,6 +21,8 @@ random generator too) whether or not it has stepped.
 import numpy as np
 
 from ..plant.threads import OneThread, exclusive
+from .batch_env import LAST, BatchEnv
+from .suite import load
 
 
 def make(task_name, *, task_kwargs=None, environment_kwargs=None, render_mode=None, render_kwargs=None):
@@ -30,14 +32,13 @@ def make(task_name, *, task_kwargs=None, environment_kwargs=None, render_mode=No
     except ImportError as e:
         raise ImportError("urvm_mj.env.gym needs shimmy and gymnasium: pip install 'urvm-mj[gym]' "
                           f"(or pip install 'shimmy>=2.0' 'gymnasium>=1.0'); {e}") from e
-    from . import load
     return DmControlCompatibilityV0(load(task_name, task_kwargs=task_kwargs,
                                          environment_kwargs=environment_kwargs),
                                     render_mode=render_mode, render_kwargs=render_kwargs)
 
 
 def make_vec(task_name, n, *, seeds=None, task_kwargs=None, environment_kwargs=None, threads=None):
-    """A ``gymnasium.vector.VectorEnv`` of n copies of the task: ``urvm_mj.env.batch.BatchEnv``
+    """A ``gymnasium.vector.VectorEnv`` of n copies of the task: ``urvm_mj.env.batch_env.BatchEnv``
     (the copies stepped across ``threads``, observations and rewards bit for bit those of single
     envs) behind Gymnasium 1.x's vector API. Autoreset: ``AutoresetMode.NEXT_STEP`` (declared in
     ``metadata["autoreset_mode"]``): the step after a copy's terminal step resets it, ignores its
@@ -46,7 +47,6 @@ def make_vec(task_name, n, *, seeds=None, task_kwargs=None, environment_kwargs=N
     ``make(task_name).reset(seed=s + i)`` seeds a single env; terminations are dm_env LASTs with
     discount 0, truncations those with discount > 0 (the time limit). ``reset(seed=None)`` leaves the
     copies' random states as they are (gymnasium's None); ``options`` are not supported (None or {})."""
-    from .batch import BatchEnv
     cls = _vector_env_class()
     return cls(BatchEnv(task_name, n, seeds=seeds, task_kwargs=task_kwargs,
                         environment_kwargs=environment_kwargs, threads=threads))
@@ -71,7 +71,6 @@ def _vector_env_class():
     except ImportError as e:
         raise ImportError("urvm_mj.env.gym.make_vec needs shimmy and gymnasium >= 1.0: pip install "
                           f"'urvm-mj[gym]'; {e}") from e
-    from .batch import LAST
 
     class URVMVectorEnv(VectorEnv):
         """Gymnasium vector env over a ``BatchEnv`` (see ``make_vec``)."""

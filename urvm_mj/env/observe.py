@@ -2,8 +2,8 @@
 
 ``StationObserver(plant, params)`` computes, from the plant's MjData, the row [position 3,
 orientation 4, euler 3, body_velocity 6, joint_positions n, joint_velocities n, propeller_rates h,
-pose_error 6, pilot_torque n, reward] of ``StationKeeping`` (``LAYOUT``); the batched env gets the same
-rows from inside its compiled batch (``urvm_mj.loop.native.Batch``), one per copy, on the copies'
+pose_error 6, pilot_torque n, reward] of ``StationKeeping`` (``layout``); the batched env gets the same
+rows from inside its compiled batch (``urvm_mj.loop.compiled_loop.Batch``), one per copy, on the copies'
 threads. The formulas of ``urvm_mj.env.tasks`` are the reference and the path without the native
 library; the C differs from them only where libm's transcendental functions differ from numpy's in
 the last bit (tests/env/test_observe.py). Every env of a built install observes through here, so the
@@ -14,35 +14,31 @@ import ctypes
 
 import numpy as np
 
-from ..native import NativeUnavailable, bind
+from ..native import NativeUnavailable, bind, layouts
 
 ABI = 1
 REF = 10                 # eta0 (6), quat0 (4)
 _P, _I = ctypes.c_void_p, ctypes.c_int
 
 
-class StationObs(ctypes.Structure):
-    """Mirror of ``StationObs`` in urvm_env.c (checked against its sizeof at load)."""
-    _fields_ = [("qpos", _P), ("qvel", _P), ("act", _P), ("free_base", _I), ("q_adr", _P), ("v_adr", _P),
-                ("act_adr", _P), ("n", _I), ("h", _I), ("ref", _P), ("tau", _P), ("params", _P)]
+def station_obs():
+    """The ctypes class of ``StationObs`` (urvm_env.h), built from its layout table
+    (urvm_mj.native.layouts)."""
+    return layouts.structure("station_obs")
 
 
 def library():
+    obs_t = station_obs()
     return bind("env", "station-keeping observation",
-                {"urvm_env_obs_abi": ABI, "urvm_env_obs_struct_size": ctypes.sizeof(StationObs)},
-                {"observe": (_I, (ctypes.POINTER(StationObs), _P))})
+                {"urvm_env_obs_abi": ABI, "urvm_env_obs_struct_size": ctypes.sizeof(obs_t)},
+                {"observe": (_I, (ctypes.POINTER(obs_t), _P))})
 
 
 def layout(n, h):
-    """((key, slice), ...) of the observation row of a plant with n joints and h thrusters; the reward
-    is the row's last entry."""
-    sizes = (("position", 3), ("orientation", 4), ("euler", 3), ("body_velocity", 6), ("joint_positions", n),
-             ("joint_velocities", n), ("propeller_rates", h), ("pose_error", 6), ("pilot_torque", n))
-    out, k = [], 0
-    for key, size in sizes:
-        out.append((key, slice(k, k + size)))
-        k += size
-    return tuple(out), k + 1
+    """((key, slice), ...) of the observation row of a plant with n joints and h thrusters (the layout
+    table "obs_row" of urvm_env.c) and the row's width; the reward is the row's last entry."""
+    keys = tuple((key, sl) for key, sl in layouts.slices("obs_row", n, h).items() if key != "reward")
+    return keys, layouts.size("obs_row", n, h)
 
 
 def split(rows, keys):
@@ -64,9 +60,11 @@ class StationObserver:
         self._ref, self._tau = np.zeros(REF), np.zeros(plant.n_joints)
         self._params = np.array(params, dtype=float)
         self._row = np.zeros(self.width)
-        a = StationObs(d.qpos.ctypes.data, d.qvel.ctypes.data, d.act.ctypes.data, int(plant.floating),
-                       *[x.ctypes.data for x in self._keep], plant.n_joints, plant.n_thrusters,
-                       self._ref.ctypes.data, self._tau.ctypes.data, self._params.ctypes.data)
+        q_adr, v_adr, act_adr = (x.ctypes.data for x in self._keep)
+        a = station_obs()(qpos=d.qpos.ctypes.data, qvel=d.qvel.ctypes.data, act=d.act.ctypes.data,
+                          free_base=int(plant.floating), q_adr=q_adr, v_adr=v_adr, act_adr=act_adr,
+                          n=plant.n_joints, h=plant.n_thrusters, ref=self._ref.ctypes.data,
+                          tau=self._tau.ctypes.data, params=self._params.ctypes.data)
         self._args = (ctypes.byref(a), self._row.ctypes.data)
         self._struct = a
 

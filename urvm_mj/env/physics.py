@@ -35,7 +35,7 @@ from dm_control.rl import control
 
 from ..checks import count
 from ..loop import Drive, compiled_reason, raise_failure
-from ..loop import native as cl
+from ..loop import compiled_loop as cl
 from ..plant import Plant, SimulationDiverged
 from ..plant.layer import callbacks
 from ..scenarios import PiecewiseTorque, SinusoidTorque
@@ -237,7 +237,7 @@ class URVMPhysics(dm_mujoco.Physics):
         self.compiled_done(loop, loop.run(loop.k + nstep))
 
     def compiled_loop(self):
-        """The compiled loop with this step's inputs written, ready to run (``urvm_mj.env.batch`` runs
+        """The compiled loop with this step's inputs written, ready to run (``urvm_mj.env.batch_env`` runs
         several in one foreign call); ``compiled_done`` after it ran. None without compiled inputs."""
         if self._compiled is None:
             return None

@@ -14,7 +14,7 @@ terms; see each task). All randomness comes from the task's seeded ``random`` (a
 
 Observations and rewards are computed from MuJoCo's raw state (qpos, qvel, act) by elementwise
 formulas that take one state or a batch of them (``batch_observation``, ``batch_reward``: the
-batched env, ``urvm_mj.env.batch``), so a batch gives the bits of each copy alone. With the native
+batched env, ``urvm_mj.env.batch_env``), so a batch gives the bits of each copy alone. With the native
 library built, the station-keeping tasks observe and reward through the formulas' compiled twin
 (``urvm_mj.env.observe``) on every path, single env and batch alike.
 """
@@ -250,7 +250,7 @@ class URVMTask(base.Task):
     def get_observation(self, physics):
         return measurements(physics)
 
-    # -- batches (urvm_mj.env.batch): copies (tasks[i], physics[i]) of one task ----------------
+    # -- batches (urvm_mj.env.batch_env): copies (tasks[i], physics[i]) of one task ----------------
     @classmethod
     def batch_before_step(cls, tasks, physics, actions):
         """``before_step`` of every copy with its row of ``actions``; an error names the copy."""
@@ -271,7 +271,7 @@ class URVMTask(base.Task):
 
     @classmethod
     def batch_rows(cls, tasks, physics, actions):
-        """The compiled batch (``urvm_mj.env.batch``): the copies' checked ``actions`` as the rows
+        """The compiled batch (``urvm_mj.env.batch_env``): the copies' checked ``actions`` as the rows
         its loops take (their held voltages or their driver's demand, ``hold_row``), or None when
         this class is not stepped that way (this generic form: never). A class that returns rows
         also gives ``hold_row``, ``batch_references`` and ``observes_compiled`` (see StationKeeping)."""

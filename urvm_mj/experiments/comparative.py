@@ -21,7 +21,7 @@ import numpy as np
 from ..control import SMCGains, StationKeeper, dof_index
 from ..hydro import Pulse
 from ..plant import Plant
-from ..records import ExperimentResult
+from ..records import ExperimentResult, unwrapped  # unwrapped: angles drawn continuous
 from ..scenarios import THESIS_TORQUES
 from .station_keeping import estimated_description, run_case
 
@@ -83,7 +83,6 @@ def simulate(*, tau=THESIS_TORQUES, duration=10.0, velocity=(1.0, 1.0, 0.0), pul
 
 
 def figures(result, folder, plt):
-    from ..records import unwrapped  # angles drawn continuous (the .npz keeps them wrapped)
     m = result.metrics
     fig, ax = plt.subplots(figsize=(7, 4))
     for name in ("aba", "newton-euler"):

@@ -1,4 +1,4 @@
-"""ee-tracking (thesis 7.4.2-7.4.3, Appendix F; issue 16): the end effector follows a path in the
+"""ee-tracking (thesis 7.4.2-7.4.3, Appendix F): the end effector follows a path in the
 world (a circle, a line or any callable t -> p) while a current pulse hits the vehicle.
 
 Cases:

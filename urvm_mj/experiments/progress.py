@@ -5,6 +5,8 @@ tqdm is a core dependency (dm-control requires it too)."""
 import sys
 import time
 
+from tqdm import tqdm
+
 
 def _is_terminal(stream):
     isatty = getattr(stream, "isatty", None)
@@ -31,7 +33,6 @@ class Progress:
         self._t0 = self._last = time.perf_counter()
         self._bar = None
         if enabled and (_is_terminal(self.stream) if bar is None else bar):
-            from tqdm import tqdm
             self._bar = tqdm(total=self.total, initial=self._done, desc=f"  {label}", file=self.stream,
                              unit=unit, unit_scale=self.total >= 10_000, mininterval=0.2,
                              dynamic_ncols=True, leave=True)

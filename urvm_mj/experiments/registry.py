@@ -1,10 +1,22 @@
 """The experiment registry: every thesis experiment by its CLI name.
 
 An entry names the function that simulates it (returning an ExperimentResult) and the one that
-draws its figures; modules are imported when the experiment runs.
+draws its figures, looked up in its module when the experiment runs (so a function replaced on its
+module, as the tests do, is the one that runs). The modules are imported here, by module name:
+``urvm_mj.experiments`` rebinds some of their names to their ``simulate`` functions.
 """
-import importlib
+import sys
 from dataclasses import dataclass
+
+from . import (  # noqa: F401  (looked up in sys.modules by Entry.load)
+    arm_coupling,
+    comparative,
+    ee_tracking,
+    pool_replay,
+    station_keeping,
+    thruster_control,
+    thruster_step,
+)
 
 
 @dataclass(frozen=True)
@@ -16,7 +28,8 @@ class Entry:
     figures: str
 
     def load(self):
-        mod = importlib.import_module(self.module)
+        """(simulate, figures) of this experiment."""
+        mod = sys.modules[self.module]
         return getattr(mod, self.simulate), getattr(mod, self.figures)
 
 

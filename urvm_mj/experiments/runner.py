@@ -3,6 +3,7 @@ and a Rerun recording (``recording.rrd``)."""
 import sys
 from pathlib import Path
 
+from .. import viz
 from ..plotting import pyplot as _pyplot
 from .output import ExperimentOutput
 from .registry import get
@@ -19,7 +20,7 @@ class RecordingFailed(RuntimeError):
         super().__init__(f"the Rerun recording failed ({type(error).__name__}: {error}); the other results "
                          f"(.npz, metrics.json, figures) are in {folder}")
 
-    def __reduce__(self):   # picklable, so a process pool can hand it back (see D11)
+    def __reduce__(self):   # picklable, so a process pool can hand it back (as SimulationDiverged)
         return (type(self), (self.folder, self.result, self.error))
 
 
@@ -49,7 +50,6 @@ def run_experiment(name, out, *, overwrite=False, rerun="save", realtime=False, 
                   file=sys.stderr)
         failed = None
         if rerun != "none":
-            from .. import viz
             rrd = output.path / "recording.rrd"
             try:     # a viewer that cannot be reached is only a warning (viz.sinks); anything else
                 viz.record(result, rrd, sink=rerun, realtime=realtime)   # costs the .rrd, not the run

@@ -11,6 +11,7 @@ import numpy as np
 from ..control import SMCGains, StationKeeper, dof_index
 from ..hydro import as_current
 from ..loop import closed_loop
+from ..model import URVM
 from ..plant import Plant
 from ..records import ExperimentResult, unwrapped
 from ..scenarios import THESIS_TORQUES
@@ -21,7 +22,6 @@ NAME = "station-keeping"
 
 
 def estimated_description(scale=1.6):
-    from ..model import URVM
     return URVM.thesis().estimated(scale=scale, added_mass_coriolis=False, thrusters=False)
 
 

@@ -7,6 +7,7 @@ from ``Measurement.from_plant`` (propeller rates only); the plant's u_a is recor
 import numpy as np
 
 from ..loop import Drive, closed_loop
+from ..model import URVM
 from ..plant import Plant
 from ..records import ExperimentResult
 from .options import steps, thruster_index
@@ -32,7 +33,6 @@ def simulate(*, mjcf=None, desc=None, thrust=7.0, thruster=0, duration=1.0, volt
     period: controller period (default: the plant timestep), zero-order hold in between.
     loop: the closed loop's backend (None: compiled when it can; "native"; "python").
     """
-    from ..model import URVM
     desc = URVM.thesis() if desc is None else desc
     plant = Plant(mjcf, fixed_base=True, integrator=integrator, timestep=timestep)
     period = plant.timestep if period is None else float(period)

@@ -23,7 +23,7 @@ Link (cylinder, eq 4.11)
     translation); elsewhere the worst relative error measured over random states is ~1e-14 (the
     closed form's cancellations) against a Richardson-extrapolated strip sum and an extended
     precision evaluation (tests/hydro/test_drag.py). The native plugin evaluates the same formulas
-    in the same order (urvm_mj/native/src/urvm_hydro.c, cylinder_drag).
+    in the same order (urvm_mj/native/src/urvm_laws.c, urvm_cylinder_drag).
 """
 import math
 

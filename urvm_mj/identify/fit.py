@@ -23,7 +23,9 @@ import numpy as np
 
 from ..experiments import pool_replay as pr
 from . import replays
+from .defaults import PARAMS
 from .params import ModelSource, ParameterError
+from .report import header
 from .residuals import (
     CHANNELS,
     DEFAULT_CHANNELS,
@@ -227,8 +229,6 @@ def identify(mjcf, train, validate=(), params=None, *, priors=None, bounds=None,
     first replay; the same inputs give the same ``Fit`` bit for bit (the replays are deterministic
     whatever ``threads``; the bootstrap uses ``seed``)."""
     from scipy.optimize import least_squares  # optional dependency (the identify extra)
-
-    from .defaults import PARAMS
     t0 = time.perf_counter()
     say = progress or (lambda s: None)
     source = ModelSource(mjcf)
@@ -338,7 +338,6 @@ def identify(mjcf, train, validate=(), params=None, *, priors=None, bounds=None,
               rest_metrics=rest_metrics, history=history,
               solver=dict(method="scipy.optimize.least_squares trf", nfev=nfev, max_nfev=max_nfev,
                           replays=prob.replays, step_prior_sigmas=STEP, bootstrap=bootstrap, seed=seed))
-    from .report import header
     fit.identified_xml = source.xml([plist[i] for i in prob.model_idx], theta[prob.model_idx],
                                     header=header(fit))
     fit.wall_s = time.perf_counter() - t0

@@ -13,10 +13,14 @@ a Python function current still works, called from the step as usual).
 """
 import numpy as np
 
+from .. import native
 from ..checks import count, run_steps
 from ..control import Measurement
-from . import native as cl
+from ..native import NativeUnavailable
+from ..plant import SimulationDiverged
+from . import compiled_loop as cl
 from . import series as series_of
+from .reference import reference_loop
 
 RAW = ("t", "qpos", "qvel", "act")
 CHUNK = 2000      # steps per foreign call: progress and Ctrl-C between chunks
@@ -43,7 +47,6 @@ def step_times(plant, n):
 def compiled_reason(plant, keeper=None, sensors=None):
     """"" when the compiled loop can run this, else why not (for ``backend=None`` the run then goes
     through the Python loop; ``backend="native"`` raises it)."""
-    from ..native import NativeUnavailable
     try:
         cl.library()
     except NativeUnavailable as e:
@@ -91,7 +94,6 @@ def closed_loop(plant, duration, tau=None, *, keeper=None, current_known=True, r
     if why:
         if backend == "native":
             raise ValueError(f"closed_loop: the compiled loop cannot take this run: {why}")
-        from .reference import reference_loop
         return reference_loop(plant, n, tau, keeper=keeper, current_known=current_known,
                               record_every=record_every, series=series, progress=progress, sensors=sensors,
                               drive=drive)
@@ -184,8 +186,6 @@ def _set_raw(plant, t, qpos, qvel, act):
 def raise_failure(plant, loop, why, *, keeper=None, drive=None, current_known=False, sensors=None):
     """Raise the exception the Python loop raises for the C loop's failure ``why`` (a WHY_* code),
     the plant left (and evaluated) at its state before the failing step."""
-    from .. import native
-    from ..plant import SimulationDiverged
     tau = loop.tau_out[:plant.n_joints].copy()      # the pilot at the failed index
     volts = loop.volts.copy() if plant.n_thrusters else None
     if why == cl.WHY_CURRENT:

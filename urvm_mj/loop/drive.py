@@ -5,15 +5,17 @@ experiment (a thrust step on one thruster) and the ``station_keeping_wrench`` ta
 
 Copies and pickles: the compiled driver (``compiled()``: a C handle, the u_a observer's state in C)
 is never shared; a copy gets its own, rebuilt when it is first used and given the original's state,
-so the copy drives on bit for bit as the original would (tests/loop/test_native_objects.py)."""
+so the copy drives on bit for bit as the original would (tests/loop/test_compiled_loop.py)."""
 from dataclasses import dataclass, field
 from typing import Any, Optional
 
 import numpy as np
 
 from ..control import ThrusterDriver
+from ..control.compiled_keeper import NativeDriver
+from ..model import Model
 from ..plant.threads import Claim
-from .native import CONTROLLER
+from .compiled_loop import CONTROLLER
 
 
 @dataclass
@@ -63,11 +65,9 @@ class Drive:
                 self._native.reset()
 
     def compiled(self):
-        """The compiled driver (``control.native.NativeDriver``), built on first use (in a copy: with
+        """The compiled driver (``control.compiled_keeper.NativeDriver``), built on first use (in a copy: with
         the state the original's had when it was copied)."""
         if self._native is None:
-            from ..control.native import NativeDriver
-            from ..model import Model
             native = NativeDriver(self.driver, Model(self.desc))
             if self._native_state is not None:
                 native.set_state(self._native_state)

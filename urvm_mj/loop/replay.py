@@ -1,4 +1,4 @@
-"""ctypes side of ``urvm_mj/native/src/urvm_replay.c``: the pool-replay loop (joint servo, held
+"""ctypes side of ``urvm_mj/native/src/urvm_replay.h``: the pool-replay loop (joint servo, held
 linear drag, guarded plant step, records on the comparison grid) run in C, several trials at once on
 the compiled loop's thread pool. ``urvm_mj.experiments.pool_replay`` prepares each trial's inputs
 (initial state, servo gains, the reference table) exactly as its Python loop uses them and turns the
@@ -13,11 +13,11 @@ import mujoco
 import numpy as np
 
 from ..checks import STATE_BOUND
-from ..native import NativeUnavailable, bind
+from ..native import NativeUnavailable, bind, layouts
 from ..plant.plant import quiet_divergence_warnings
 
 ABI = 1
-MAX_JOINTS = 16          # urvm_replay.c's REPLAY_MAX_JOINTS
+MAX_JOINTS = 16          # urvm_replay.h's URVM_REPLAY_MAX_JOINTS
 WHY_OK, WHY_DIVERGED, WHY_CURRENT, WHY_MEMORY, WHY_PLUGIN, WHY_SIZE = range(6)
 WHY_TEXT = {WHY_DIVERGED: f"non-finite accelerations or state, a singular mass matrix, or |qpos|, |qvel| "
                           f"or |act| > {STATE_BOUND:g}",
@@ -32,20 +32,19 @@ STATE = mujoco.mjtState.mjSTATE_INTEGRATION
 _P, _I, _D, _LL = ctypes.c_void_p, ctypes.c_int, ctypes.c_double, ctypes.c_longlong
 
 
-class UrvmReplay(ctypes.Structure):
-    """Mirror of ``UrvmReplay`` in urvm_replay.c (same order; checked against its sizeof at load)."""
-    _fields_ = [("m", _P), ("state", _P), ("n", _I), ("every", _I), ("q_adr", _P), ("v_adr", _P),
-                ("kp", _P), ("kd", _P), ("ki", _P), ("tau_max", _P), ("dt", _D), ("s", _P),
-                ("q_ref", _P), ("qd_ref", _P), ("lin", _P), ("com", _P),
-                ("rec", _P), ("rec_cap", _I), ("nrec", _I), ("k", _LL), ("n_total", _LL), ("why", _I)]
+def replay_struct():
+    """The ctypes class of ``UrvmReplay`` (urvm_replay.h), built from its layout table
+    (urvm_mj.native.layouts): its fields are where the C compiler put them, whatever their order."""
+    return layouts.structure("replay")
 
 
 def library():
     """The native library with the replay symbols (raises urvm_mj.native.NativeUnavailable)."""
-    expected = {"urvm_replay_abi": ABI, "urvm_replay_struct_size": ctypes.sizeof(UrvmReplay)}
+    job = replay_struct()
+    expected = {"urvm_replay_abi": ABI, "urvm_replay_struct_size": ctypes.sizeof(job)}
     return bind("replay", "pool replay", expected,
-                {"run": (_I, (ctypes.POINTER(UrvmReplay), _P, _LL)),
-                 "run_batch": (_I, (ctypes.POINTER(ctypes.POINTER(UrvmReplay)), ctypes.POINTER(_P), _I, _LL,
+                {"run": (_I, (ctypes.POINTER(job), _P, _LL)),
+                 "run_batch": (_I, (ctypes.POINTER(ctypes.POINTER(job)), ctypes.POINTER(_P), _I, _LL,
                                     _P, _I))})
 
 
@@ -87,7 +86,7 @@ class ReplayJob:
         self.s = np.zeros(n)
         self.rec = np.zeros(((rows - 1) // int(every) + 1, self.width))
         self._keep = []
-        J = UrvmReplay()
+        J = replay_struct()()
         J.m, J.state, J.n, J.every = model._address, self._ptr(self.state), n, int(every)
         J.q_adr = self._ptr(np.ascontiguousarray(q_adr, dtype=np.intc))
         J.v_adr = self._ptr(np.ascontiguousarray(v_adr, dtype=np.intc))
@@ -140,7 +139,7 @@ def run(model, jobs, threads=1):
         if not active:
             return
         use = min(threads, len(active))
-        arr = (ctypes.POINTER(UrvmReplay) * len(active))(*[ctypes.pointer(j.J) for j in active])
+        arr = (ctypes.POINTER(replay_struct()) * len(active))(*[ctypes.pointer(j.J) for j in active])
         whys = np.zeros(len(active), dtype=np.intc)
         nstep = max(1, CALL_STEPS * use // len(active))
         rc = lib.urvm_replay_run_batch(arr, data_arr, len(active), nstep, whys.ctypes.data, use)

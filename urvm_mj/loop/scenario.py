@@ -20,7 +20,10 @@ from dataclasses import dataclass, field
 from typing import Any, Optional
 
 from .. import checks
-from ..plant.options import check_integrator, check_timestep
+from ..control import SMCGains, StationKeeper
+from ..model import URVM
+from ..plant import Plant, SimulationDiverged
+from ..plant.mjcf_options import check_integrator, check_timestep
 from ..scenarios import THESIS_TORQUES
 from .closed_loop import closed_loop
 
@@ -52,11 +55,11 @@ class Scenario:
     integrator, timestep: as ``Plant`` takes them (None: what the MJCF's ``<option>`` writes).
 
     Checked when made (a ValueError naming ``Scenario.<field>`` and the value): duration, timestep
-    (> 0, at most ``plant.MAX_TIMESTEP``, and the duration at least one step), period, estimate_scale,
-    voltage_limit (None or > 0), integrator, case, model, inertia, series, backend, record_every (a
-    whole number >= 1), current_known (a bool), seed (None or an integer in [0, 2**64)) and the keys
-    of ``initial``. What only a build can check (an MJCF, gains, dofs, thrust limits, the values in
-    ``initial``) fails in ``run`` as an Outcome with status "error".
+    (> 0, at most ``urvm_mj.plant.mjcf_options.MAX_TIMESTEP``, and the duration at least one step),
+    period, estimate_scale, voltage_limit (None or > 0), integrator, case, model, inertia, series,
+    backend, record_every (a whole number >= 1), current_known (a bool), seed (None or an integer in
+    [0, 2**64)) and the keys of ``initial``. What only a build can check (an MJCF, gains, dofs, thrust
+    limits, the values in ``initial``) fails in ``run`` as an Outcome with status "error".
     """
     duration: float = 10.0
     tau: Any = THESIS_TORQUES
@@ -158,8 +161,6 @@ def build(sc):
     """(plant, keeper or None) of a Scenario. Plants of the same source and options are deep copies of
     one compiled template (an exact model copy: the same bits as compiling again, ~1 ms instead of a
     compilation)."""
-    from ..control import SMCGains, StationKeeper
-    from ..plant import Plant
     key = _template_key(sc)
     opts = dict(fixed_base=sc.case == "fixed", thrusters=sc.case == "controlled", integrator=sc.integrator,
                 timestep=sc.timestep)
@@ -178,7 +179,6 @@ def build(sc):
     if sc.case == "controlled":
         desc = sc.desc
         if desc is None:
-            from ..model import URVM
             desc = URVM.thesis().estimated(scale=sc.estimate_scale, added_mass_coriolis=False,
                                            thrusters=False)
         gains = SMCGains.thesis() if sc.gains is None else sc.gains
@@ -203,7 +203,6 @@ def run(sc, *, keep=False):
     that cannot be built from it, a run that fails or diverges, a pilot or current that raises are all
     an Outcome with the error (only KeyboardInterrupt and other non-``Exception`` signals pass).
     keep: also return the plant and keeper in the Outcome (at their final state; None if not built)."""
-    from ..plant import SimulationDiverged
     if not isinstance(sc, Scenario):
         raise ValueError(f"run: need a urvm_mj.loop.Scenario, got {type(sc).__name__} {sc!r}")
     t0 = time.perf_counter()

@@ -21,13 +21,13 @@ import numpy as np
 from ..control import pose_error_body, pose_errors_body
 from ..hydro import Constant
 from ..model.mjcf_read import descends
-from ..native import NativeUnavailable, attach, bind, take_current_error
+from ..native import NativeUnavailable, attach, bind, layouts, take_current_error
 from ..plant.model_io import compile_spec
 from ..plant.plant import rigid_inertia
 from ..records import record, stack
 from ..state import free_joint_to_fossen
 
-ABI = 3
+ABI = 4
 USE_ADDED_MASS, USE_BUOYANCY = 1, 4
 
 _P, _I = ctypes.c_void_p, ctypes.c_int
@@ -37,27 +37,12 @@ def library():
     """The native library with ``urvm_record_*`` (raises urvm_mj.native.NativeUnavailable)."""
     return bind("record", "recorded series", {"urvm_record_abi": ABI},
                 {"eval": (_I, (_P, _P, _I, _P, _P, _P, _I, _P, _I, _P, _I, _I, _P, _P, _P, _P, _I, _P, _P,
-                               _P, _I, _P, _P, _P)),
-                 "row_size": (_I, ()),
-                 "field": (ctypes.c_char_p, (_I, ctypes.POINTER(_I), ctypes.POINTER(_I)))})
-
-
-_fields = {}
-
-
-def _row_fields(lib):
-    """{name: slice} of the wet-body row, as urvm_record.c lays it out."""
-    if not _fields:
-        off, size = _I(), _I()
-        i = 0
-        while (name := lib.urvm_record_field(i, ctypes.byref(off), ctypes.byref(size))) is not None:
-            _fields[name.decode()] = slice(off.value, off.value + size.value)
-            i += 1
-    return _fields
+                               _I, _P, _P, _P)),
+                 "row_size": (_I, ())})
 
 
 def _wet_row(lib, bh):
-    f = _row_fields(lib)
+    f = layouts.slices("record_row")     # the wet-body row as urvm_record.h lays it out
     row = np.zeros(lib.urvm_record_row_size())
     row[f["added_mass"]] = np.asarray(bh.added_mass, dtype=float).ravel()
     row[f["displaced_mass"]] = bh.displaced_mass
@@ -212,14 +197,12 @@ class _Arm:
         dragged = [b for b in arm if lay.drag and b in wet_of and wet_of[b].drag is not None]
         self.probe_of = _ints([dragged.index(b) if b in dragged else -1 for b in arm])
         self.probe = drag_probe(m, dragged) if dragged else None
-        self.probe_data = mujoco.MjData(self.probe) if dragged else None
         self.vehicle = h.vehicle_body_id
 
     def args(self):
-        probe = (None, None) if self.probe is None else (ctypes.c_void_p(self.probe._address),
-                                                         ctypes.c_void_p(self.probe_data._address))
+        probe = None if self.probe is None else ctypes.c_void_p(self.probe._address)
         return (self.vehicle, self.bodies.size, _ptr(self.bodies), _ptr(self.inertia), _ptr(self.wet),
-                _ptr(self.rows), self.flags, *probe, _ptr(self.probe_of))
+                _ptr(self.rows), self.flags, probe, _ptr(self.probe_of))
 
 
 def _flow(plant, t):

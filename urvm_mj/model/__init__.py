@@ -1,8 +1,10 @@
 """The controller's own model of a URVM (thesis ch. 3-5), in the shape of Pinocchio/spatial_v2.
 
-- ``URVM`` (``description.py``): the typed, immutable description - vehicle, a kinematic tree of
-  links with general joint frames, hydrodynamics, thrusters. ``URVM.from_mjcf`` (``mjcf_read.py``,
-  the only module here that imports MuJoCo) reads an annotated MJCF; ``to_mjcf`` writes one;
+- ``URVM`` (``description.py``; its parts, ``parts.py``): the typed, immutable description -
+  vehicle, a kinematic tree of links with general joint frames, hydrodynamics, thrusters.
+  ``URVM.from_mjcf`` (``mjcf_read.py``, the only module here that imports MuJoCo) reads an
+  annotated MJCF; ``to_mjcf`` (``mjcf_write.py``) writes one; the two build and read the parts and
+  take the description class or object as an argument, so neither imports ``description.py``;
   ``URVM.thesis()`` is the shipped ``mjcf/urvm.xml``.
 - ``Model(desc, fixed_base=False)`` (constant) and ``Data(model)`` (workspace), ``model.py``.
 - Free functions: ``aba(model, data, state, ...)`` the hydrodynamic articulated-body algorithm
@@ -13,9 +15,11 @@
 """
 from .aba import ArticulatedBodyModel, ForwardDynamics, aba
 from .crba import crba, dense_forward_dynamics
-from .description import (
+from .description import URVM
+from .kinematics import end_effector, frames, hydrodynamic_bias, kinematics
+from .model import Data, Model
+from .parts import (
     JOINT_TYPES,
-    URVM,
     BoxDrag,
     CylinderDrag,
     Hydro,
@@ -26,8 +30,6 @@ from .description import (
     dh_links,
     inertia_matrix,
 )
-from .kinematics import end_effector, frames, hydrodynamic_bias, kinematics
-from .model import Data, Model
 from .rnea import InverseDynamics, rnea
 
 __all__ = ["URVM", "Vehicle", "Link", "Payload", "Thruster", "Hydro", "BoxDrag", "CylinderDrag", "dh_links",

@@ -38,9 +38,9 @@ import mujoco
 import numpy as np
 
 from ..hydro import added_mass_matrix
+from ..resources import mjcf_path
 from ..thrusters import HealeyParams
-from .description import (
-    URVM,
+from .parts import (
     BoxDrag,
     CylinderDrag,
     Hydro,
@@ -75,8 +75,6 @@ _DRAG_GEOMS = (
 
 def shipped_thesis_mjcf():
     """The package's ``mjcf/urvm.xml``."""
-    from ..resources import mjcf_path
-
     return mjcf_path("urvm.xml")
 
 
@@ -190,7 +188,8 @@ class _Reader:
         for kind, keys in (("numeric", self.num), ("text", self.txt)):
             for key in keys:
                 if not key.startswith(PREFIX):
-                    # spaces around it or the bare word are typos too (D18): " urvm:arm:..." was ignored
+                    # spaces around it or the bare word are typos too, not someone else's numeric
+                    # (tests/model/test_mjcf_read.py::test_a_mistyped_prefix_is_an_error_naming_the_key)
                     bare = key.strip()
                     if _PREFIX_TYPO.match(bare) or bare.lower() == "urvm":
                         raise ValueError(
@@ -518,8 +517,10 @@ class _Reader:
         return float(g[2])
 
 
-def read_mjcf(mjcf, source=None) -> URVM:
-    """The URVM of an annotated MJCF (path, XML string, MjSpec or compiled MjModel). Errors name
+def read_mjcf(build, mjcf, source=None):
+    """The description ``build(...)`` of an annotated MJCF (path, XML string, MjSpec or compiled
+    MjModel), ``build`` being the description class (``URVM.from_mjcf`` passes itself: this module
+    builds the parts and does not import the class, whose module imports this one). Errors name
     the file, body, field and value."""
     m, src = compiled(mjcf, source)
     r = _Reader(m, src)
@@ -576,7 +577,7 @@ def read_mjcf(mjcf, source=None) -> URVM:
                     quat=m.body_quat[b].copy(), body=index[int(m.body_parentid[b])], **r.mass_properties(b))
             for b in payload_ids
         )
-        return URVM(
+        return build(
             vehicle=vehicle,
             links=tuple(links),
             payloads=payloads,

@@ -3,7 +3,7 @@ description (general frames: body pos/quat, joint axis/pos; annotations of ``mjc
 
 import numpy as np
 
-from .description import BoxDrag, CylinderDrag
+from .parts import BoxDrag, CylinderDrag
 
 
 def _f(x):

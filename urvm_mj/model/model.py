@@ -15,7 +15,8 @@ import numpy as np
 from ..spatial3 import skew
 from ..state import State
 from ..thrusters import HealeyParams
-from .description import URVM, BoxDrag
+from .description import URVM
+from .parts import BoxDrag
 from .spatial import motion_transform, rigid_inertia
 
 

@@ -1,9 +1,9 @@
 """The ``urvm.hydro`` MuJoCo engine plugin: the hydrodynamic layer and Healey thrusters in C.
 
-``src/urvm_hydro.c`` is the C twin of ``urvm_mj/plant/forces.py`` (the readable reference and the
-oracle of the tests). It is built by ``pip install`` against the ``mujoco`` wheel it runs with and
-configured from the same ``urvm:`` annotations of the compiled model: there is no second source of
-parameters. Any MuJoCo program can use it:
+``src/urvm_plugin.c`` (with the force laws of ``src/urvm_laws.c``) is the C twin of
+``urvm_mj/plant/forces.py`` (the readable reference and the oracle of the tests). It is built by
+``pip install`` against the ``mujoco`` wheel it runs with and configured from the same ``urvm:``
+annotations of the compiled model: there is no second source of parameters. Any MuJoCo program can use it:
 
     import mujoco, urvm_mj.native as native
     native.load()                                  # once per process (mj_loadPluginLibrary)
@@ -25,11 +25,17 @@ lets Python-backend models share the process with native ones in any threads
 import ctypes
 import glob
 import os
+import re
 import threading
 import time
+import weakref
 
 import mujoco
 import numpy as np
+
+from ..checks import count
+from ..hydro import CYLINDER_GAUSS_POINTS
+from ..hydro.current import BUILT_IN, Constant, Pulse, Step, as_current, checked
 
 PLUGIN_NAME = "urvm.hydro"
 INSTANCE_NAME = "urvm"
@@ -76,7 +82,6 @@ def _open():
     try:
         lib = ctypes.CDLL(path)
     except OSError as e:
-        import re
         want = re.search(r"libmujoco\.so\.([0-9.]+)", str(e))
         built = f"MuJoCo {want.group(1)}" if want else "another MuJoCo"
         raise NativeUnavailable(f"cannot load {path}: {e}. It was built against {built}, but mujoco "
@@ -183,7 +188,6 @@ def attach(spec, **flags):
     else:
         spec.activate_plugin(PLUGIN_NAME)
         p = spec.add_plugin(name=INSTANCE_NAME, plugin_name=PLUGIN_NAME, active=True)
-    from ..hydro import CYLINDER_GAUSS_POINTS
     cfg = dict(p.config)
     cfg.update({k: ("true" if v else "false") for k, v in flags.items()})
     cfg["gauss_points"] = str(CYLINDER_GAUSS_POINTS)   # the same quadrature as urvm_mj.hydro.drag
@@ -224,11 +228,11 @@ def encode_current(current):
 
     v_f(t) = v0 + sum_k s_k(t) V_k with s_k the C1 smoothstep of urvm_mj.hydro.current (ramp 0: ideal step).
     """
-    from ..hydro.current import Constant, Pulse, Step, as_current
     c = as_current(current)
     ramps = []
     v0 = np.zeros(3)
-    # exact types: a subclass may override __call__, and then its fields do not describe it (D14)
+    # exact types: a subclass may override __call__, and then its fields do not describe it
+    # (tests/plant/test_errors.py::test_a_current_subclass_of_ones_own_is_called)
     if type(c) is Constant:
         v0 = np.array(c.velocity)
     elif type(c) is Pulse:
@@ -255,18 +259,16 @@ CURRENT_FN = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_double, ctypes.POINTER(ctyp
 
 def encodable(current):
     """Whether the plugin evaluates this current itself (exact Constant, Step, Pulse, or a vector)."""
-    from ..hydro.current import BUILT_IN, as_current
     return type(as_current(current)) in BUILT_IN
 
 
 class CurrentCallback:
     """A Python current called back from C for one mjData. An exception cannot cross C: the
     trampoline keeps the first one (``error``) and tells the plugin to stop asking (it returns 1;
-    urvm_step_n then abandons the step and restores the state before it); ``take_error`` hands it
+    urvm_step_n then abandons the step and restores the state before it); ``take_current_error`` hands it
     back to the Python caller, which raises it."""
 
     def __init__(self, current):
-        from ..hydro.current import checked
         self.current = current
         self.error = None
         call = checked(current)
@@ -286,13 +288,13 @@ class CurrentCallback:
 
 
 # d._address -> the CurrentCallback the plugin of that data calls: the module, not the caller, keeps
-# it alive exactly as long as the data (D4), so dropping set_current's return value is safe.
+# it alive exactly as long as the data, so dropping set_current's return value is safe
+# (tests/native/test_native_errors.py::test_native_set_current_with_its_return_value_dropped).
 _CALLBACKS = {}
 _FINALIZERS = {}   # d._address -> the one finalizer that forgets its callback when the data is freed
 
 
 def _keep_callback(d, cb):
-    import weakref
     a = d._address
     _CALLBACKS[a] = cb
     fin = _FINALIZERS.get(a)
@@ -312,7 +314,6 @@ def set_current(m, d, current):
     kept alive with the data; returns its CurrentCallback (None for a built-in current). An
     exception it raises stops ``step_n`` and is raised from it; after a plain ``mj_step`` /
     ``mj_forward`` call ``raise_current_error(m, d)``."""
-    from ..hydro.current import as_current
     s = state_slice(m)
     lib = load()
     inst = instance(m)
@@ -375,7 +376,7 @@ def slices(n, first=FIRST_SLICE):
     to Python after about ``SLICE_SECONDS`` (the rate measured on the calls before), so a signal
     (Ctrl-C: KeyboardInterrupt) is handled within a second, whatever the model's cost per step.
     Splitting changes no result: the compiled steps carry nothing from one call to the next
-    (tests/plant/test_signals.py, tests/loop/test_native_objects.py check the bits). The caller
+    (tests/plant/test_signals.py, tests/loop/test_compiled_loop.py check the bits). The caller
     may stop early (a failed step)."""
     done, size = 0, max(1, int(first))
     while done < n:
@@ -394,7 +395,6 @@ def step_n(m, d, n):
     restores the state before it, and returns the number of good steps (``n`` when all were). If
     d's current function raised during a step, that step is undone the same way and the exception
     is raised here. Only for models whose callbacks are all native."""
-    from ..checks import count
     n = count(n, "step_n: n (number of steps)", minimum=1)
     lib = load()
     why = ctypes.c_int(0)

@@ -1,4 +1,4 @@
-"""The C dispatcher for MuJoCo's process-global callbacks (``urvm_cb_*`` in ``src/urvm_hydro.c``).
+"""The C dispatcher for MuJoCo's process-global callbacks (``urvm_cb_*`` in ``src/urvm_dispatch.c``).
 
 MuJoCo has one ``mjcb_passive``, one ``mjcb_act_dyn`` and one ``mjcb_act_bias`` per process, shared by
 every model in every thread. ``install()`` sets them, once and for good, to three C functions of

@@ -1,4 +1,4 @@
-"""The C parser's own tables (``src/urvm_hydro.c``), read from the built library: the per-body
+"""The C parser's own tables (``src/urvm_parse.c``), read from the built library: the per-body
 annotation fields (``<numeric>`` and ``<text>``), the Healey parameter order and the plugin's
 configuration attributes. The C side keeps its own parser; tests/native/test_field_tables.py
 checks these tables field by field against the Python schema."""

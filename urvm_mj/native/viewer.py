@@ -7,7 +7,9 @@ voltages; the current (world frame, m/s) is written into the data's plugin input
 import argparse
 
 import mujoco
+from mujoco import viewer  # a name of its own: `import mujoco.viewer` here would shadow mujoco
 
+from ..resources import mjcf_path
 from . import load, set_current
 
 
@@ -19,12 +21,10 @@ def main(argv=None):
                     help="constant world-frame current, m/s")
     args = ap.parse_args(argv)
     load()
-    from ..resources import mjcf_path
     path = args.mjcf or str(mjcf_path("urvm-native.xml"))
     m = mujoco.MjModel.from_xml_path(path)
     d = mujoco.MjData(m)
     set_current(m, d, args.current)
-    from mujoco import viewer  # a name of its own: `import mujoco.viewer` here would shadow mujoco
     viewer.launch(m, d)
 
 

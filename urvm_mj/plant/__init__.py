@@ -1,5 +1,5 @@
 """The MuJoCo-hosted URVM plant: MJCF model + hydrodynamic layer + Healey thrusters."""
-from .options import MJCFOptionOverridden
+from .mjcf_options import MJCFOptionOverridden
 from .plant import Plant, SimulationDiverged
 from .threads import ConcurrentUse
 

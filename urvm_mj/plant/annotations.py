@@ -10,8 +10,8 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from ..model.description import URVM, BoxDrag, CylinderDrag, Hydro
-from ..model.mjcf_read import BODY_FIELDS, PREFIX, read_mjcf, thruster_actuators
+from ..model import URVM, BoxDrag, CylinderDrag, Hydro
+from ..model.mjcf_read import BODY_FIELDS, PREFIX, thruster_actuators
 from ..thrusters import HealeyParams
 
 __all__ = [
@@ -79,7 +79,7 @@ class HydroSpec:
 def parse(m: mujoco.MjModel, source: str = "MJCF") -> HydroSpec:
     """Validate the annotations of a compiled model (errors name body, field and value) and bind
     its description to the model's ids."""
-    desc = read_mjcf(m, source)
+    desc = URVM.from_mjcf(m, source)
     # a payload (a jointless body welded to a link) is a wet body of its own in MuJoCo's tree
     wet = tuple(desc.bodies) + tuple(desc.payloads)
     body = {b.name: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, b.name) for b in wet}

@@ -11,6 +11,8 @@ the plant.
 import os
 
 from .. import native
+from .layer import HydroLayer
+from .plugin_layer import NativeLayer
 
 BACKENDS = ("native", "python")
 ENV = "URVM_MJ_BACKEND"
@@ -54,7 +56,5 @@ def prepare_spec(backend, spec, **flags):
 def make_layer(backend, m, d, hydro, **flags):
     """The layer object the Plant talks to (same interface for both backends)."""
     if backend == "native":
-        from .native_layer import NativeLayer
         return NativeLayer(m, d, hydro, **flags)
-    from .layer import HydroLayer
     return HydroLayer(m, hydro, d, **flags)

@@ -4,8 +4,10 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from .. import native
 from ..model import mjcf_read
 from ..resources import mjcf_path
+from .dispatch import compiling
 
 
 def default_mjcf() -> Path:
@@ -15,8 +17,8 @@ def default_mjcf() -> Path:
 
 def _load_plugins():
     """Register the urvm.hydro plugin (when built) before anything is parsed: an MJCF that declares
-    it cannot be parsed otherwise, whichever backend follows (D22)."""
-    from .. import native
+    it cannot be parsed otherwise, whichever backend follows
+    (tests/plant/test_errors.py::test_the_native_mjcf_loads_in_a_fresh_process)."""
     native.available()
 
 
@@ -38,7 +40,6 @@ def weld_vehicle(spec: mujoco.MjSpec, source: str) -> None:
 
 def compile_spec(spec: mujoco.MjSpec, source: str) -> mujoco.MjModel:
     # never while the Python fallback's callbacks are installed
-    from .dispatch import compiling
     try:
         with compiling():
             return spec.compile()

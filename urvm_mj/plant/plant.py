@@ -29,10 +29,10 @@ from ..model.spatial import rigid_inertia as spatial_inertia
 from ..spatial3 import cross
 from ..state import State, euler_to_quat, free_joint_to_fossen, quat_to_rotation
 from ..thrusters import thruster_map
-from . import backends, options
+from . import backends, mjcf_options
 from .annotations import parse
+from .mjcf_options import INTEGRATORS
 from .model_io import compile_spec, keep_full_mass_matrix, load_spec, weld_vehicle
-from .options import INTEGRATORS, MAX_TIMESTEP, MJCFOptionOverridden  # noqa: F401 - their public home
 from .threads import OneThread, exclusive
 
 STATE_BOUND = checks.STATE_BOUND   # a qpos / qvel / act entry beyond it is a divergence
@@ -50,7 +50,8 @@ class SimulationDiverged(RuntimeError):
                          f"qd = {_rounded(last_state.qd)}")
 
     def __reduce__(self):
-        # picklable (a multiprocessing pool hands it back to the parent; D11)
+        # picklable: a multiprocessing pool hands it back to the parent
+        # (tests/plant/test_ownership.py::test_simulation_diverged_pickles)
         return (type(self), (self.t, self.last_state, self.why))
 
 
@@ -135,7 +136,7 @@ class Plant:
 
     ``integrator`` ("rk4", "euler", "implicitfast") and ``timestep`` (s): None (the default) takes
     the MJCF's ``<option>`` value when it writes one, else RK4 and 1 ms; a value given replaces the
-    MJCF's, with an ``MJCFOptionOverridden`` warning when it differs (``urvm_mj.plant.options``).
+    MJCF's, with an ``MJCFOptionOverridden`` warning when it differs (``urvm_mj.plant.mjcf_options``).
 
     Ctrl-C: ``step(n)`` returns to Python at least every ~0.05 s of stepping, so a KeyboardInterrupt
     takes effect within a second; the plant is then at the state after its last whole step.
@@ -145,11 +146,12 @@ class Plant:
                  thrusters=True, gravity=True, integrator=None, timestep=None, current=None,
                  backend=None):
         if integrator is not None:      # the caller's values checked before any file is read
-            options.check_integrator(integrator)
+            mjcf_options.check_integrator(integrator)
         if timestep is not None:
-            timestep = options.check_timestep(timestep)
+            timestep = mjcf_options.check_timestep(timestep)
         spec, source = load_spec(mjcf)
-        integrator, timestep = options.resolve(spec, mjcf, source, integrator=integrator, timestep=timestep)
+        integrator, timestep = mjcf_options.resolve(spec, mjcf, source, integrator=integrator,
+                                                    timestep=timestep)
         if fixed_base:
             weld_vehicle(spec, source)
         # backend: "native" (urvm.hydro MuJoCo plugin, default when built) or "python" (layer.py)
@@ -415,8 +417,10 @@ class Plant:
 
     def _refresh(self):
         """Re-evaluate the derived quantities (qacc, forces, sites) at a restored state, so that
-        end_effector(), thrust() and data.* describe it (D20). Only on the way to raising an error:
-        a second error of the user's code here is dropped for the first."""
+        end_effector(), thrust() and data.* describe it, not the failed step
+        (tests/plant/test_errors.py::test_after_a_divergence_the_outputs_describe_the_restored_state).
+        Only on the way to raising an error: a second error of the user's code here is dropped for
+        the first."""
         try:
             with self.layer.callbacks(), np.errstate(all="ignore"):
                 mujoco.mj_forward(self.model, self.data)
@@ -518,7 +522,7 @@ class Plant:
             try:
                 with self.layer.callbacks():
                     mujoco.mj_step(m, d)
-            except BaseException as e:   # user code in a callback: undo the half-done step (D19)
+            except BaseException as e:   # user code in a callback: undo the half-done step
                 mujoco.mj_setState(m, d, last, FULL_STATE)
                 self._undone(e)
                 raise

@@ -12,7 +12,7 @@ run to run: a lock would turn a crash into silently irreproducible results.
 Nesting in one thread is allowed (a BatchEnv step entering its copies' Plants, a Plant method
 calling another). The guard holds a ``threading.Lock``, so it cannot be pickled itself: a copy or an
 unpickled object gets a fresh, free guard (``__reduce__``). Tests: tests/plant/test_threads.py,
-tests/env/test_batch.py, tests/loop/test_native_objects.py.
+tests/env/test_batch_env.py, tests/loop/test_compiled_loop.py.
 """
 import contextlib
 import functools

@@ -1,24 +1,16 @@
-"""Scenario studies (issue 12): a named space of scenarios, a scenario -> metrics function, run on this
+"""Scenario studies: a named space of scenarios, a scenario -> metrics function, run on this
 machine (``local``: threads of the compiled closed loop) or a Ray cluster (``ray``), into a resumable
 parquet table, a metrics.json summary and figures. ``urvm-mj study list | run | replay``.
 
     from urvm_mj.studies import run_study, replay, STUDIES
     folder, summary = run_study("coupling", "runs", samples=20, workers=2)
-
-The names load on first use, so that the command line's parser does not import the simulator.
 """
-import importlib
+from .library import STUDIES
+from .results import read_table
+from .run import StudyInterrupted, get, replay, run_study
+from .spaces import Choice, Grid, LogUniform, Normal, Space, Uniform, sample_id, sample_seed
+from .study import Study, StudyError, evaluate
 
-_WHERE = {
-    "STUDIES": "library", "read_table": "results", "StudyInterrupted": "run", "get": "run", "replay": "run",
-    "run_study": "run", "Choice": "spaces", "Grid": "spaces", "LogUniform": "spaces", "Normal": "spaces",
-    "Space": "spaces", "Uniform": "spaces", "sample_id": "spaces", "sample_seed": "spaces", "Study": "study",
-    "StudyError": "study", "evaluate": "study",
-}
-__all__ = sorted(_WHERE)
-
-
-def __getattr__(name):
-    if name in _WHERE:
-        return getattr(importlib.import_module(f".{_WHERE[name]}", __name__), name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+__all__ = ["Choice", "Grid", "LogUniform", "Normal", "STUDIES", "Space", "Study", "StudyError",
+           "StudyInterrupted", "Uniform", "evaluate", "get", "read_table", "replay", "run_study", "sample_id",
+           "sample_seed"]

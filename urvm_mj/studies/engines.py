@@ -14,6 +14,9 @@ import socket
 import sys
 import time
 
+from tqdm import tqdm
+
+from .. import native
 from .study import StudyError, evaluate
 
 RAY_RETRIES = 4
@@ -118,7 +121,6 @@ def _installation():
     the same package as the driver, or its rows would come from another build (e.g. the Python
     fallback of a source tree without the compiled library: the same physics to rounding, not the
     same bits)."""
-    from .. import native
     package = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))     # .../urvm_mj
     return package, bool(native.available()[0])
 
@@ -192,11 +194,7 @@ class Progress:
         self._last_line, self._next = self._t0, 0.1
         self.bar = None
         if enabled and getattr(self.stream, "isatty", lambda: False)():
-            try:
-                from tqdm import tqdm
-                self.bar = tqdm(total=total, initial=done, desc=label, unit="sample", file=self.stream)
-            except ImportError:
-                self.bar = None
+            self.bar = tqdm(total=total, initial=done, desc=label, unit="sample", file=self.stream)
         self.label = label
 
     def update(self, n):

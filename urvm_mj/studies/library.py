@@ -1,4 +1,4 @@
-"""The studies urvm-mj ships (issue 12, item 6).
+"""The studies urvm-mj ships (docs/studies.md).
 
 ``coupling`` - when does the ABA feedforward pay? The thesis' comparative study (6.5: the E.4
 comparative gains, the estimated model 60 % off, the pilot's torques, a current pulse along world X
@@ -27,6 +27,7 @@ from ..control import SMCGains, dof_index
 from ..control.sensors import Sensors
 from ..hydro import Pulse, Step
 from ..loop import Scenario
+from ..model import URVM
 from ..scenarios import THESIS_TORQUES, PiecewiseTorque
 from .measures import ee_path, saturated_time, trapz
 from .spaces import Choice, Grid, LogUniform, Space, Uniform
@@ -44,7 +45,6 @@ THESIS_POINT = {"arm_scale": 1.0, "current": 1.0, "pulse": 0.2, "thrust_limit": 
 @functools.lru_cache(maxsize=16)
 def arm(scale):
     """(true description, its MJCF or None for the shipped thesis file) with the arm scaled by ``scale``."""
-    from ..model import URVM
     base = URVM.thesis()
     if scale == 1.0:
         return base, None

@@ -1,7 +1,7 @@
 """``run_study``: a study's samples into DIR/NAME (resumable), then its summary and figures;
 ``replay``: one sample again, alone, with its full outputs.
 
-Every option is checked before anything is claimed on disk or run (tests/studies/test_options.py):
+Every option is checked before anything is claimed on disk or run (tests/studies/test_study_options.py):
 the values, a ``duration`` shorter than the plant step of the study's runs, a Ray that cannot be
 reached, a folder that cannot be written, a damaged or foreign file in it.
 """
@@ -13,11 +13,14 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import loop
 from ..checks import run_steps
 from ..experiments.output import ExperimentOutput, OutputError
 from ..plotting import pyplot as _pyplot
+from ..records import ExperimentResult
 from .engines import Progress, reach_ray, run_local, run_ray
-from .results import Folder, read_config, read_table, summary, write_json
+from .library import STUDIES
+from .results import Folder, columns, read_config, read_table, summary, write_json
 from .spaces import index_of
 from .study import Study, StudyError, make_row
 
@@ -25,7 +28,6 @@ MAX_SEED = (1 << 63) - 1
 
 
 def registry():
-    from .library import STUDIES
     return STUDIES
 
 
@@ -154,7 +156,6 @@ def run_study(name, out, *, samples=None, seed=0, workers=None, ray=None, resume
         write_json(folder.path / "metrics.json", summ)
         plt = _pyplot()
         if plt is not None and study.figures is not None:
-            from .results import columns
             study.figures(columns(table), folder.path, plt)
         elif plt is None and progress:
             print("  (matplotlib not installed: no PNG figures; pip install 'urvm-mj[plot]')", file=stream)
@@ -178,8 +179,6 @@ def replay(folder, sample, out, *, overwrite=False, record=None):
     ``out``/NAME-ID is claimed as an experiment's folder is (``experiments.output``): an existing
     non-empty one is refused unless ``overwrite``, one that cannot be written is refused before the
     replay runs, and the folder appears whole, when the replay has finished, or not at all."""
-    from ..loop import run
-    from ..records import ExperimentResult
     folder = Path(folder)
     index = index_of(sample)
     _flag(overwrite, "overwrite")
@@ -196,16 +195,15 @@ def replay(folder, sample, out, *, overwrite=False, record=None):
                          f"({moved or 'seed'}); the code changed since the run")
     try:       # claimed (or refused: not empty, not writable, busy) before the replay runs
         with ExperimentOutput(out, f"{study.name}-{sample}", overwrite=overwrite) as claim:
-            result, identical = _replay_into(claim.path, study, sample, index, seed, params, stored, run,
-                                             ExperimentResult, record)
+            result, identical = _replay_into(claim.path, study, sample, index, seed, params, stored, record)
     except OutputError as e:
         raise StudyError(str(e)) from None
     return claim.final, result, identical
 
 
-def _replay_into(dest, study, sample, index, seed, params, stored, run, ExperimentResult, record):
+def _replay_into(dest, study, sample, index, seed, params, stored, record):
     cases = study.scenarios(params, seed, study.duration)
-    outcomes = {case: run(sc, keep=True) for case, sc in cases.items()}
+    outcomes = {case: loop.run(sc, keep=True) for case, sc in cases.items()}
     row = make_row(study, index, seed, params, outcomes)
     identical = all(_same(row[k], stored[k]) for k in study.columns if k != "wall_s")
     for case, o in outcomes.items():

@@ -4,14 +4,19 @@
 Run ``python urvm_mj/data/hinsdale-2023/derive_mjcf.py`` to print them; the MJCF carries the
 printed values (tests/plant/test_bluerov2.py checks the file against this script).
 ``--heavy`` writes mjcf/bluerov2-heavy-alpha5.xml: that file plus the 8 T200 thrusters of a BlueROV2
-Heavy with a Healey fit to the T200's bollard thrust (tests/plant/test_bluerov2_heavy.py checks it).
+Heavy with a Healey fit to the T200's bollard thrust (tests/plant/test_bluerov2_heavy.py checks it);
+``--dual`` writes mjcf/bluerov2-heavy-dual-alpha5.xml: the Heavy with a second Alpha 5.
 
 Their frames are z up (vehicle FLU: x forward, y port, z up). Ours are z down (FRD). The vehicle
 is converted with C = diag(1, -1, -1) (180 deg about x): points p' = C p, inertia I' = C I C.
 The arm links keep the URDF link frames verbatim: the shoulder body is mounted with the rotation C
 (quat 0 1 0 0), so every joint angle, link CoM, inertia, CoB and geom is the URDF's own.
 """
+from dataclasses import replace
+
 import numpy as np
+
+from urvm_mj.thrusters import HealeyParams, propeller_loads, thruster_derivatives
 
 G = 9.81                       # their g, hard-coded in every force (CM, AL, HW)
 RHO = 997.0                    # their rho (CM:4)
@@ -97,16 +102,17 @@ def resultant(items):
     return f, sum(m * np.asarray(p, float) for m, p in items) / f
 
 
-def vehicle():
-    w_items = [(w, p) for w, _, p in VEHICLE_FORCES if w] + [(ARMBASE["weight"], ARMBASE["point"])]
-    b_items = [(b, p) for _, b, p in VEHICLE_FORCES if b] + [(ARMBASE["buoyancy"], ARMBASE["point"])]
+def vehicle(arm_bases=(ARMBASE,)):
+    """The vehicle's rigid body and buoyancy with ``arm_bases`` fixed to it (the base links of the arms)."""
+    w_items = [(w, p) for w, _, p in VEHICLE_FORCES if w] + [(a["weight"], a["point"]) for a in arm_bases]
+    b_items = [(b, p) for _, b, p in VEHICLE_FORCES if b] + [(a["buoyancy"], a["point"]) for a in arm_bases]
     W, cw = resultant(w_items)
     B, cb = resultant(b_items)
-    # rigid body: the frame (all weights but the arm base's, at their resultant, the URDF inertia)
-    # plus the arm base link; gravity on it is then exactly their weight forces.
+    # rigid body: the frame (all weights but the arm bases', at their resultant, the URDF inertia)
+    # plus each arm base link; gravity on it is then exactly their weight forces.
     Wf, cf = resultant([(w, p) for w, _, p in VEHICLE_FORCES if w])
-    parts = [(Wf / G, cf, VEHICLE_INERTIA),
-             (ARMBASE["mass"], np.array(ARMBASE["com"]), np.array(ARMBASE["inertia"]))]
+    parts = [(Wf / G, cf, VEHICLE_INERTIA)] + [(a["mass"], np.array(a["com"]), np.array(a["inertia"]))
+                                               for a in arm_bases]
     m = sum(p[0] for p in parts)
     com = sum(p[0] * p[1] for p in parts) / m
     I = sum(I + mi * ((c - com) @ (c - com) * np.eye(3) - np.outer(c - com, c - com)) for mi, c, I in parts)
@@ -206,8 +212,6 @@ def bollard_steady(p, voltage, rho=RHO):
     (u0 = 0): u_a_dot = 0 gives k4 u_a^2 = thrust, and on u_a = r u_p that fixes r independently of
     Omega (thrust and tau_L scale with Omega^2); Omega_dot = 0 is then k1 Omega + kh tau_L = k2 v_a."""
     from scipy.optimize import brentq
-
-    from urvm_mj.thrusters import propeller_loads
     up1 = 0.7 * p.prop_radius / p.gear_ratio
     r = brentq(lambda r: propeller_loads(p, rho, 1.0, r * up1)[0] - p.k4 * (r * up1) ** 2, 0.0, 50.0,
                xtol=1e-15)
@@ -219,8 +223,6 @@ def bollard_steady(p, voltage, rho=RHO):
 
 def step_rise_time(p, voltage=T200_VOLTAGE, rho=RHO, dt=1e-4, t_end=2.0):
     """Time to 63.2 % of the steady bollard thrust after a 0 -> ``voltage`` step from rest (RK4)."""
-    from urvm_mj.thrusters import propeller_loads, thruster_derivatives
-
     def f(x):
         od, ud, _ = thruster_derivatives(p, rho, x[0], x[1], voltage, 0.0)
         return np.array([od, ud])
@@ -245,11 +247,7 @@ def t200_params():
     direct-drive). Fitted: the voltage gain (k2 -> c k2) to the bollard thrust T200_THRUST at 16 V, and
     one common time scale s of the motor (k1, k2, kh -> s k1, s k2, s kh, which leaves every steady state
     unchanged) to T200_TIME_CONSTANT."""
-    from dataclasses import replace
-
     from scipy.optimize import brentq
-
-    from urvm_mj.thrusters import HealeyParams
     base = replace(HealeyParams(), gear_ratio=1.0)
 
     def params(c, s):
@@ -300,9 +298,79 @@ def heavy_xml(base_text, params=None):
     return text
 
 
+# -- Two Alpha 5s on the Heavy -------------------------------------------------------------------------
+# ``python derive_mjcf.py --dual`` writes mjcf/bluerov2-heavy-dual-alpha5.xml from the Heavy file: a second
+# Alpha 5, the same hardware in the same orientation, on the mount mirrored to port, FLU (0.25, +0.10965,
+# 0.005). No published drawing shows two Alpha 5s on a BlueROV2 Heavy: the mirrored mount is an
+# assumption (docs/assumptions.md A39). The vehicle's rigid body and buoyancy take the second arm base
+# (the first's weight, buoyancy and inertia, translated); the arms' bodies, joints, sites, actuators and
+# annotations get the prefixes stbd_ (the measured arm) and port_.
+ARM_NAMES = ("shoulder", "upperarm", "forearm", "wrist", "base", "elbow", "end_effector", "jaw1", "jaw2")
+PORT_SHIFT = np.array([0.0, 2 * 0.10965, 0.0])   # FLU: the port mount minus the starboard one
+PORT_ARMBASE = dict(ARMBASE, point=tuple(np.add(ARMBASE["point"], PORT_SHIFT)),
+                    com=tuple(np.add(ARMBASE["com"], PORT_SHIFT)))
+PORT_Y = fmt((C @ np.array([0.25, 0.10965, 0.005]))[1])   # the port mount's y, FRD
+
+
+def _prefixed(text, prefix):
+    for n in ARM_NAMES:
+        text = text.replace(f'name="{n}"', f'name="{prefix}{n}"')
+        text = text.replace(f'joint="{n}"', f'joint="{prefix}{n}"')
+        text = text.replace(f'"urvm:{n}:', f'"urvm:{prefix}{n}:')
+    return text.replace('name="tau_', f'name="{prefix}tau_')
+
+
+def _span(text, start, end, where):
+    """(i, j): the one piece of ``text`` from ``start`` up to and including the next ``end``."""
+    if text.count(start) != 1:
+        raise ValueError(f"bluerov2-heavy-alpha5.xml: {where} ({start.strip()!r}) not found exactly once")
+    i = text.index(start)
+    return i, text.index(end, i) + len(end)
+
+
+def dual_xml(heavy_text):
+    """mjcf/bluerov2-heavy-dual-alpha5.xml from ``heavy_text`` (mjcf/bluerov2-heavy-alpha5.xml)."""
+    v = vehicle((ARMBASE, PORT_ARMBASE))
+    I = v["inertia"][[0, 1, 2, 0, 0, 1], [0, 1, 2, 1, 2, 2]]
+    text = heavy_text.replace('model="bluerov2-heavy-alpha5"', 'model="bluerov2-heavy-dual-alpha5"')
+
+    def splice(start, end, where, make):
+        i, j = _span(text, start, end, where)
+        return text[:i] + make(text[i:j]) + text[j:]
+
+    text = splice('\n      <inertial pos="', "/>", "the vehicle's inertial", lambda _: (
+        f'\n      <inertial pos="{fmt(v["com"])}" mass="{v["mass"]:.13g}"\n'
+        f'                fullinertia="{fmt(I)}"/>'))
+    for name, value in (("displaced_mass", v["displaced_mass"]), ("buoyancy_center", v["cob"])):
+        line = f'    <numeric name="urvm:vehicle:{name}" data="'
+        text = splice(line, "/>", f"urvm:vehicle:{name}", lambda _, x=value, ln=line: f'{ln}{fmt(x)}"/>')
+    text = splice('      <geom name="arm_base"', "/>\n", "the arm base geom", lambda g: (
+        g.replace('name="arm_base"', 'name="stbd_arm_base"')
+        + g.replace('name="arm_base"', 'name="port_arm_base"').replace("0.10965", PORT_Y)))
+    text = splice("      <!-- joint 5", "\n      </body>\n", "the arm", lambda arm: (
+        "      <!-- the starboard Alpha 5 (the measured arm) -->\n" + _prefixed(arm, "stbd_")
+        + "      <!-- the port Alpha 5: the same arm on the mirrored mount -->\n"
+        + _prefixed(arm, "port_").replace('pos="0.25 0.10965 -0.005"', f'pos="0.25 {PORT_Y} -0.005"')))
+    text = splice("    <!-- Joint torques", '<motor name="tau_wrist" joint="wrist"/>\n', "the joint motors",
+                  lambda m: _prefixed(m, "stbd_") + _prefixed(m[m.index("-->\n") + 4:], "port_"))
+    text = splice("    <!-- Links: slender-cylinder", '"urvm:wrist:drag_coef" data="1.1"/>\n',
+                  "the link annotations",
+                  lambda x: _prefixed(x, "stbd_") + _prefixed(x[x.index("-->\n") + 4:], "port_"))
+    head = ("<!--\n  GENERATED by urvm_mj/data/hinsdale-2023/derive_mjcf.py --dual from "
+            "bluerov2-heavy-alpha5.xml:\n"
+            "  that vehicle with a second Alpha 5 on the mount mirrored to port (docs/platform.md,\n"
+            "  'Two arms'). Edit the base file or the script, not this one.\n-->\n")
+    return head + text
+
+
 if __name__ == "__main__":
     import sys
     from pathlib import Path
+    if "--dual" in sys.argv:
+        root = Path(__file__).resolve().parents[3] / "mjcf"
+        heavy = (root / "bluerov2-heavy-alpha5.xml").read_text()
+        (root / "bluerov2-heavy-dual-alpha5.xml").write_text(dual_xml(heavy))
+        sys.exit()
     if "--heavy" in sys.argv:
         root = Path(__file__).resolve().parents[3] / "mjcf"
         p = t200_params()

@@ -1,10 +1,10 @@
 /* urvm_centralized: one CentralizedSMC update in C (thesis Appendix F, eq F.1-F.16), the compiled twin
  * of urvm_mj/control/centralized.py (its docstrings explain the law; assumptions A33-A37 of
  * docs/assumptions.md). The Python code is the reference and the oracle of
- * tests/control/test_native_centralized.py. The reference (the IK of redundancy.py) and the
+ * tests/control/test_compiled_centralized.py. The reference (the IK of redundancy.py) and the
  * zero-order hold stay in Python; this is the update between them:
  *
- *   h     = RNEA at zero acceleration, current included (urvm_ctl_rnea), vehicle rows at the origin
+ *   h     = RNEA at zero acceleration, current included, vehicle rows at the origin
  *   M_hat = CRBA on the same transforms (assumption A33: the rows and order of crba)
  *   C s   = sum_i J_i^T [I^H_i J_dot_i s + (crf(v_i) I^c_i + I^c_i crm(v_i)) J_i s]  (coriolis_matrix
  *           times a vector, by an outward/inward recursion: the Jacobians are never formed)
@@ -13,9 +13,9 @@
  *   thrust limit by scaling, joint torques re-solved with the vehicle free, torque clip (A36);
  *   thrusts -> voltages by the compiled thruster driver (urvm_ctl_drive of urvm_control.c).
  *
- * The joint placement below reads the model record of urvm_control.c (M_* offsets, checked against
- * urvm_ctl_model_record() at creation) as its kinematics() does; the hydrodynamics are not repeated
- * here: the bias is urvm_ctl_rnea's. No global mutable state: one heap block per controller.
+ * The model (joint placement, bias, RNEA, CRBA) is the station keeper's, urvm_model.h, built once
+ * per controller: only the Coriolis product below is this law's own. No global mutable state: one
+ * heap block per controller.
  */
 #define _POSIX_C_SOURCE 200809L   /* clock_gettime under -std=c11 */
 #include <math.h>
@@ -23,30 +23,26 @@
 #include <string.h>
 #include <time.h>
 
+#include "urvm_centralized.h"
+#include "urvm_control.h"
+#include "urvm_layout.h"
+#include "urvm_math.h"
+#include "urvm_model.h"
+
 #define CEN_ABI 1
-
-/* urvm_control.c */
-int urvm_ctl_abi(void);
-int urvm_ctl_model_record(void);
-int urvm_ctl_rnea(const double* mbuf, int mlen, const double* st, int with_base, double* out);
-int urvm_ctl_drive(void* handle, double t, const double* eta, const double* nu, const double* omega,
-                   const double* cmd, int is_wrench, int with_u0, double* volts);
-/* urvm_control.c's internal helpers (hidden: not part of the library's interface) */
-#define URVM_INTERNAL __attribute__((visibility("hidden")))
-URVM_INTERNAL int lu_factor(double* A, int* piv, int n);
-URVM_INTERNAL void lu_solve(const double* LU, const int* piv, int n, double* b);
-URVM_INTERNAL void euler_to_rotation(double R[9], const double rpy[3]);
-
-/* the model record of urvm_control.c (the fields used here; CTL ABI 1) */
-enum { M_PARENT = 0, M_JTYPE = 1, M_S = 2, M_R0T = 8, M_KR0T = 17, M_KKR0T = 26, M_PTREE = 35,
-       M_HASANCHOR = 38, M_ANCHOR = 39, M_R0A = 42, M_R0S = 45, M_I = 48, M_IH = 84, M_HYDRO = 120,
-       M_REC = 180 };
-enum { MH_ABI = 0, MH_NB = 1, MH_CORIOLIS = 2, MH_COM0 = 7, MH_NGAUSS = 10, MH_GAUSS = 11 };
 
 /* controller buffer: header, then the tables in this order (sizes from the header) */
 enum { CC_ABI = 0, CC_N = 1, CC_NV = 2 /* vehicle inputs: h thrusters or 6 */, CC_WRENCH = 3, CC_NC = 4,
        CC_NF = 5, CC_KAPPA = 6, CC_HAS_TLIM = 7, CC_TLIM = 8, CC_HAS_QLIM = 9, CC_QLIM = 10,
        CC_PASSIVE = 11, CC_LEN = 12 };
+/* the layout table of the controller buffer's header (urvm_layout.h; Python packs by it) */
+static const UrvmLayoutField cen_header_fields[] = {
+  URVM_DFIELD("abi", CC_ABI, 1), URVM_DFIELD("n", CC_N, 1), URVM_DFIELD("nv", CC_NV, 1),
+  URVM_DFIELD("wrench", CC_WRENCH, 1), URVM_DFIELD("nc", CC_NC, 1), URVM_DFIELD("nf", CC_NF, 1),
+  URVM_DFIELD("kappa", CC_KAPPA, 1), URVM_DFIELD("has_tlim", CC_HAS_TLIM, 1), URVM_DFIELD("tlim", CC_TLIM, 1),
+  URVM_DFIELD("has_qlim", CC_HAS_QLIM, 1), URVM_DFIELD("qlim", CC_QLIM, 1), URVM_DFIELD("passive", CC_PASSIVE, 1),
+};
+const UrvmLayout urvm_layout_cen_header = URVM_ROW_LAYOUT("cen_header", CC_LEN, 0, 0, cen_header_fields);
 /* tables: controlled nc, free nf, upsilon nc, k_s nc, phi nc, B (6+n) x (nv+n), armature n, damping n,
  * stiffness n, springref n, Lam 6 x nv (the CoM thruster map, for the wrench output) */
 
@@ -58,154 +54,34 @@ typedef struct {
   double kappa, tlim, qlim, com0[3];
   const double *rec, *ctl, *fre, *ups, *ks, *phi, *B, *arm, *damp, *stiff, *sref, *lam;
   int *cidx, *fidx, *jidx, *allidx, *piv;
+  UrvmModel m;                       /* the model, built once (urvm_model.h) */
   /* per body */
-  double *X, *v, *Ic, *a, *ad, *f;
+  double *a, *ad, *f;
   /* per update */
-  double *H, *h, *w, *s, *sr, *rdot, *e, *acc, *sat, *ksv, *Y, *Mr, *wr, *Br, *d, *G, *y, *u, *tmp, *st, *ro;
+  double *H, *h, *w, *s, *sr, *rdot, *e, *acc, *sat, *ksv, *Y, *Mr, *wr, *Br, *d, *G, *y, *u, *tmp, *ro;
   double* mbuf;
   double* cbuf;
 } Cen;
-
-/* ---- spatial algebra (Fossen order, as urvm_mj.model.spatial) ------------------------------- */
-static inline void cross3(double r[3], const double a[3], const double b[3]) {
-  double x = a[1]*b[2] - a[2]*b[1], y = a[2]*b[0] - a[0]*b[2], z = a[0]*b[1] - a[1]*b[0];
-  r[0] = x; r[1] = y; r[2] = z;
-}
-static void mat_vec(double* r, const double* A, const double* x, int rows, int cols) {
-  for (int i = 0; i < rows; i++) {
-    double s = 0;
-    for (int j = 0; j < cols; j++) s += A[cols*i + j]*x[j];
-    r[i] = s;
-  }
-}
-static void matT_vec(double* r, const double* A, const double* x, int rows, int cols) {   /* A^T x */
-  for (int j = 0; j < cols; j++) r[j] = 0;
-  for (int i = 0; i < rows; i++)
-    for (int j = 0; j < cols; j++) r[j] += A[cols*i + j]*x[i];
-}
-/* crm(v) m = [w x m_l + v_l x m_w; w x m_w] */
-static void crm(double r[6], const double v[6], const double m[6]) {
-  double a[3], b[3];
-  cross3(a, v + 3, m);
-  cross3(b, v, m + 3);
-  cross3(r + 3, v + 3, m + 3);
-  for (int k = 0; k < 3; k++) r[k] = a[k] + b[k];
-}
-/* crf(v) f = -crm(v)^T f = [w x f_l; v_l x f_l + w x f_a] */
-static void crf(double r[6], const double v[6], const double f[6]) {
-  double a[3], b[3];
-  cross3(r, v + 3, f);
-  cross3(a, v, f);
-  cross3(b, v + 3, f + 3);
-  for (int k = 0; k < 3; k++) r[3 + k] = a[k] + b[k];
-}
-
-/* X_i = [[E, -E p~], [0, E]] of body i at joint position qi (spatial.motion_transform), the joint
- * placement of urvm_control.c's kinematics() from the same record fields */
-static void joint_transform(const double* r, double qi, double X[36]) {
-  double E[9], P[3];
-  if (r[M_JTYPE] == 1.0) {
-    double s = sin(qi), c1 = 1.0 - cos(qi);
-    for (int k = 0; k < 9; k++) E[k] = r[M_R0T + k] - s*r[M_KR0T + k] + c1*r[M_KKR0T + k];
-    if (r[M_HASANCHOR] != 0.0) {
-      const double* an = r + M_ANCHOR;
-      for (int k = 0; k < 3; k++)
-        P[k] = r[M_PTREE + k] + r[M_R0A + k] - (E[k]*an[0] + E[3 + k]*an[1] + E[6 + k]*an[2]);
-    } else {
-      for (int k = 0; k < 3; k++) P[k] = r[M_PTREE + k];
-    }
-  } else {
-    memcpy(E, r + M_R0T, sizeof E);
-    for (int k = 0; k < 3; k++) P[k] = r[M_PTREE + k] + r[M_R0S + k]*qi;
-  }
-  memset(X, 0, 36*sizeof(double));
-  for (int i = 0; i < 3; i++) {
-    const double* e = E + 3*i;
-    for (int j = 0; j < 3; j++) { X[6*i + j] = e[j]; X[6*(i + 3) + 3 + j] = e[j]; }
-    X[6*i + 3] = -(e[1]*P[2] - e[2]*P[1]);
-    X[6*i + 4] = -(e[2]*P[0] - e[0]*P[2]);
-    X[6*i + 5] = -(e[0]*P[1] - e[1]*P[0]);
-  }
-}
-
-/* out = X^T A X (6 x 6) */
-static void xtax(double* out, const double* X, const double* A) {
-  double AX[36];
-  for (int i = 0; i < 6; i++)
-    for (int j = 0; j < 6; j++) {
-      double s = 0;
-      for (int k = 0; k < 6; k++) s += A[6*i + k]*X[6*k + j];
-      AX[6*i + j] = s;
-    }
-  for (int i = 0; i < 6; i++)
-    for (int j = 0; j < 6; j++) {
-      double s = 0;
-      for (int k = 0; k < 6; k++) s += X[6*k + i]*AX[6*k + j];
-      out[6*i + j] += s;
-    }
-}
-
-/* ---- the closed-form model (eq F.1) ---------------------------------------------------------- */
-/* Transforms and velocities v_i = X_i v_parent + S_i qd_i (eq 5.6) */
-static void outward(Cen* c, const double* nu, const double* q, const double* qd) {
-  memcpy(c->v, nu, 6*sizeof(double));
-  for (int i = 1; i < c->nb; i++) {
-    const double* r = c->rec + (size_t)i*M_REC;
-    int p = (int)r[M_PARENT];
-    double* X = c->X + 36*i;
-    joint_transform(r, q[i - 1], X);
-    mat_vec(c->v + 6*i, X, c->v + 6*p, 6, 6);
-    for (int k = 0; k < 6; k++) c->v[6*i + k] += r[M_S + k]*qd[i - 1];
-  }
-}
-
-/* H (N x N) by the composite-rigid-body algorithm (model.crba), armature on the joint diagonal */
-static void crba(Cen* c) {
-  int nb = c->nb, N = c->N;
-  double* Ic = c->tmp;                 /* nb x 36 composite inertias */
-  for (int i = 0; i < nb; i++) memcpy(Ic + 36*i, c->rec + (size_t)i*M_REC + M_IH, 36*sizeof(double));
-  for (int i = nb - 1; i > 0; i--) xtax(Ic + 36*(int)c->rec[(size_t)i*M_REC + M_PARENT], c->X + 36*i, Ic + 36*i);
-  memset(c->H, 0, (size_t)N*N*sizeof(double));
-  for (int i = 1; i < nb; i++) {
-    const double* r = c->rec + (size_t)i*M_REC;
-    int row = 5 + i;
-    double F[6], T[6];
-    mat_vec(F, Ic + 36*i, r + M_S, 6, 6);
-    double hd = 0;
-    for (int k = 0; k < 6; k++) hd += r[M_S + k]*F[k];
-    c->H[N*row + row] = hd + c->arm[i - 1];
-    int j = i;
-    while ((int)c->rec[(size_t)j*M_REC + M_PARENT] > 0) {
-      matT_vec(T, c->X + 36*j, F, 6, 6);
-      memcpy(F, T, sizeof F);
-      j = (int)c->rec[(size_t)j*M_REC + M_PARENT];
-      double sj = 0;
-      for (int k = 0; k < 6; k++) sj += c->rec[(size_t)j*M_REC + M_S + k]*F[k];
-      c->H[N*row + 5 + j] = c->H[N*(5 + j) + row] = sj;
-    }
-    matT_vec(T, c->X + 36*j, F, 6, 6);
-    for (int k = 0; k < 6; k++) c->H[N*k + row] = c->H[N*row + k] = T[k];
-  }
-  for (int k = 0; k < 6; k++) memcpy(c->H + N*k, Ic + 6*k, 6*sizeof(double));
-}
 
 /* out (N) = C(q, zeta) x for the parametrisation of coriolis_matrix: outward J_i x and J_dot_i x
  * (J_i = X_i J_parent + S_i e_i, J_dot_i = X_i J_dot_parent - crm(v_rel) X_i J_parent), the body
  * wrenches, then the inward sum of J_i^T f_i. */
 static void coriolis_times(Cen* c, const double* x, double* out) {
+  const UrvmModel* m = &c->m;
   int nb = c->nb;
   memcpy(c->a, x, 6*sizeof(double));
   memset(c->ad, 0, 6*sizeof(double));
   for (int i = 0; i < nb; i++) {
     const double* r = c->rec + (size_t)i*M_REC;
-    double *ai = c->a + 6*i, *adi = c->ad + 6*i, *vi = c->v + 6*i;
+    const double* vi = m->v + 6*i;
+    double *ai = c->a + 6*i, *adi = c->ad + 6*i;
     if (i > 0) {
       int p = (int)r[M_PARENT];
-      const double* X = c->X + 36*i;
+      const double *E = m->E + 9*i, *P = m->P + 3*i;
       double Xa[6], Xad[6], Xv[6], vrel[6], cr[6];
-      mat_vec(Xa, X, c->a + 6*p, 6, 6);
-      mat_vec(Xad, X, c->ad + 6*p, 6, 6);
-      mat_vec(Xv, X, c->v + 6*p, 6, 6);
+      x_motion(Xa, E, P, c->a + 6*p);
+      x_motion(Xad, E, P, c->ad + 6*p);
+      x_motion(Xv, E, P, m->v + 6*p);
       for (int k = 0; k < 6; k++) vrel[k] = vi[k] - Xv[k];
       crm(cr, vrel, Xa);
       for (int k = 0; k < 6; k++) { ai[k] = Xa[k] + r[M_S + k]*x[5 + i]; adi[k] = Xad[k] - cr[k]; }
@@ -213,49 +89,23 @@ static void coriolis_times(Cen* c, const double* x, double* out) {
     const double* IH = r + M_IH;
     const double* Ic = (c->coriolis && r[M_HYDRO] != 0.0) ? IH : r + M_I;
     double t1[6], t2[6], t3[6], t4[6];
-    mat_vec(t1, IH, adi, 6, 6);
-    mat_vec(t2, Ic, ai, 6, 6);
+    mat6_vec(t1, IH, adi);
+    mat6_vec(t2, Ic, ai);
     crf(t3, vi, t2);
     crm(t2, vi, ai);
-    mat_vec(t4, Ic, t2, 6, 6);
+    mat6_vec(t4, Ic, t2);
     for (int k = 0; k < 6; k++) c->f[6*i + k] = t1[k] + t3[k] + t4[k];
   }
   for (int i = nb - 1; i > 0; i--) {
     const double* r = c->rec + (size_t)i*M_REC;
     double* fi = c->f + 6*i;
-    double sf = 0, T[6];
-    for (int k = 0; k < 6; k++) sf += r[M_S + k]*fi[k];
-    out[5 + i] = sf;
-    matT_vec(T, c->X + 36*i, fi, 6, 6);
+    double T[6];
+    out[5 + i] = dot6(r + M_S, fi);
+    xt_force(T, m->E + 9*i, m->P + 3*i, fi);
     double* fp = c->f + 6*(int)r[M_PARENT];
     for (int k = 0; k < 6; k++) fp[k] += T[k];
   }
   memcpy(out, c->f, 6*sizeof(double));
-}
-
-/* [w; x; y; z] of a rotation matrix by Shepperd's method, w >= 0 (spatial.quat_of_rotation) */
-static void quat_of_rotation(double qo[4], const double* R) {
-  double tr = R[0] + R[4] + R[8];
-  double cand[4] = {tr, R[0], R[4], R[8]};
-  int k = 0;
-  for (int j = 1; j < 4; j++) if (cand[j] > cand[k]) k = j;
-  double q[4];
-  if (k == 0) {
-    double w = 0.5*sqrt(1.0 + tr);
-    q[0] = w; q[1] = (R[7] - R[5])/(4*w); q[2] = (R[2] - R[6])/(4*w); q[3] = (R[3] - R[1])/(4*w);
-  } else if (k == 1) {
-    double x = 0.5*sqrt(1.0 + 2*R[0] - tr);
-    q[0] = (R[7] - R[5])/(4*x); q[1] = x; q[2] = (R[1] + R[3])/(4*x); q[3] = (R[2] + R[6])/(4*x);
-  } else if (k == 2) {
-    double y = 0.5*sqrt(1.0 + 2*R[4] - tr);
-    q[0] = (R[2] - R[6])/(4*y); q[1] = (R[1] + R[3])/(4*y); q[2] = y; q[3] = (R[5] + R[7])/(4*y);
-  } else {
-    double z = 0.5*sqrt(1.0 + 2*R[8] - tr);
-    q[0] = (R[3] - R[1])/(4*z); q[1] = (R[2] + R[6])/(4*z); q[2] = (R[5] + R[7])/(4*z); q[3] = z;
-  }
-  double nrm = sqrt(q[0]*q[0] + q[1]*q[1] + q[2]*q[2] + q[3]*q[3]);
-  double sg = q[0] >= 0 ? 1.0 : -1.0;
-  for (int j = 0; j < 4; j++) qo[j] = q[j]/nrm*sg;
 }
 
 /* ---- the law -------------------------------------------------------------------------------- */
@@ -321,16 +171,16 @@ void urvm_cen_free(void* handle) {
 /* A controller from the packed model (urvm_control.c's layout) and controller buffers (copied);
  * NULL on a bad or inconsistent buffer or out of memory. */
 void* urvm_cen_new(const double* mbuf, int mlen, const double* cbuf, int clen) {
-  if (urvm_ctl_model_record() != M_REC || mlen < MH_GAUSS || (int)mbuf[MH_ABI] != urvm_ctl_abi()) return NULL;
+  if (mlen < MH_LEN || (int)mbuf[MH_ABI] != URVM_MODEL_ABI) return NULL;
   if (clen < CC_LEN || (int)cbuf[CC_ABI] != CEN_ABI) return NULL;
   int nb = (int)mbuf[MH_NB], ng = (int)mbuf[MH_NGAUSS];
   int n = (int)cbuf[CC_N], nv = (int)cbuf[CC_NV], nc = (int)cbuf[CC_NC], nf = (int)cbuf[CC_NF];
-  if (nb < 1 || nb > 10000 || n != nb - 1 || ng < 1 || mlen != MH_GAUSS + 2*ng + nb*M_REC) return NULL;
+  if (nb < 1 || nb > 10000 || n != nb - 1 || ng < 1 || mlen != MH_LEN + nb*M_REC) return NULL;
   int N = 6 + n, nu = nv + n;
   if (nv < 1 || nv > 64 || nc < n || nc > N || nf < 0 || nc + nf != N) return NULL;
   long want = CC_LEN + 3L*nc + nc + nf + (long)N*nu + 4L*n + 6L*nv;
   if (clen != want) return NULL;
-  size_t nbd = (size_t)nb*(36 + 6 + 6 + 6 + 6 + 36), nn = (size_t)N*N, nnu = (size_t)N*nu;
+  size_t nbd = (size_t)nb*(6 + 6 + 6) + urvm_model_work_doubles(nb), nn = (size_t)N*N, nnu = (size_t)N*nu;
   size_t ndbl = nbd + 5*nn + 2*nnu + 20*(size_t)N + (size_t)nu + 2*(size_t)nb*36 + 64;
   size_t nint = 5*(size_t)N + 8;
   Cen* c = calloc(1, sizeof(Cen) + ndbl*sizeof(double) + nint*sizeof(int));
@@ -347,19 +197,20 @@ void* urvm_cen_new(const double* mbuf, int mlen, const double* cbuf, int clen) {
   c->has_qlim = cf[CC_HAS_QLIM] != 0.0; c->qlim = cf[CC_QLIM]; c->passive = cf[CC_PASSIVE] != 0.0;
   c->coriolis = c->mbuf[MH_CORIOLIS] != 0.0;
   memcpy(c->com0, c->mbuf + MH_COM0, sizeof c->com0);
-  c->rec = c->mbuf + MH_GAUSS + 2*ng;
+  c->rec = c->mbuf + MH_LEN;
   const double* t = cf + CC_LEN;
   c->ctl = t; t += nc; c->fre = t; t += nf; c->ups = t; t += nc; c->ks = t; t += nc; c->phi = t; t += nc;
   c->B = t; t += (size_t)N*nu; c->arm = t; t += n; c->damp = t; t += n; c->stiff = t; t += n;
   c->sref = t; t += n; c->lam = t;
   double* w = (double*)(c + 1);
-  c->X = w; w += 36*(size_t)nb; c->v = w; w += 6*(size_t)nb; c->a = w; w += 6*(size_t)nb;
-  c->ad = w; w += 6*(size_t)nb; c->f = w; w += 6*(size_t)nb; c->Ic = w; w += 36*(size_t)nb;
+  if (urvm_model_init(&c->m, c->mbuf, mlen, w)) { urvm_cen_free(c); return NULL; }
+  w += urvm_model_work_doubles(nb);
+  c->a = w; w += 6*(size_t)nb; c->ad = w; w += 6*(size_t)nb; c->f = w; w += 6*(size_t)nb;
   c->H = w; w += nn; c->Y = w; w += nn; c->Mr = w; w += nn; c->G = w; w += nn; c->Br = w; w += nnu;
   c->tmp = w; w += nnu + 2*(size_t)nb*36 + nn;
   c->h = w; w += N; c->w = w; w += N; c->s = w; w += N; c->sr = w; w += N; c->rdot = w; w += N;
   c->e = w; w += N; c->acc = w; w += N; c->sat = w; w += N; c->ksv = w; w += N; c->wr = w; w += N;
-  c->d = w; w += N; c->y = w; w += N; c->u = w; w += nu; c->st = w; w += 3*(size_t)N + 12;
+  c->d = w; w += N; c->y = w; w += N; c->u = w; w += nu;
   c->ro = w; w += (size_t)N + 12;
   int* ip = (int*)w;
   c->cidx = ip; ip += N; c->fidx = ip; ip += N; c->jidx = ip; ip += N; c->allidx = ip; ip += N; c->piv = ip;
@@ -384,6 +235,15 @@ void* urvm_cen_new(const double* mbuf, int mlen, const double* cbuf, int clen) {
 /* Output layout (doubles): s nc, error N, demand nc, u nu (before the limits), tau n, vehicle input
  * nv (thrusts after the limit, or the CoM wrench), wrench 6 (Lam thrust, or the wrench), volts nv
  * (thrusters) */
+/* its layout table (dims n joints, h = nv vehicle inputs, d = nc controlled DOFs; volts: the tail) */
+static const UrvmLayoutField cen_output_fields[] = {
+  URVM_DFIELD_NHD("s", 0, 0, 0, 0, 0, 0, 0, 1), URVM_DFIELD_NHD("error", 0, 0, 0, 1, 6, 1, 0, 0),
+  URVM_DFIELD_NHD("demand", 6, 1, 0, 1, 0, 0, 0, 1), URVM_DFIELD_NHD("u", 6, 1, 0, 2, 0, 1, 1, 0),
+  URVM_DFIELD_NHD("tau", 6, 2, 1, 2, 0, 1, 0, 0), URVM_DFIELD_NHD("vehicle", 6, 3, 1, 2, 0, 0, 1, 0),
+  URVM_DFIELD_NHD("wrench", 6, 3, 2, 2, 6, 0, 0, 0), URVM_DFIELD_NHD("voltage", 12, 3, 2, 2, -1, 0, 0, 0),
+};
+const UrvmLayout urvm_layout_cen_output = URVM_ROW_LAYOUT_NHD("cen_output", 12, 3, 2, 2, cen_output_fields);
+
 int urvm_cen_out_size(const void* handle) {
   const Cen* c = handle;
   return 2*c->nc + c->N + c->nu + c->n + c->nv + 6 + (c->wrench ? 0 : c->nv);
@@ -412,16 +272,13 @@ int urvm_cen_update(void* handle, void* driver, const double* in, double* out) {
   double *o_s = out, *o_e = o_s + nc, *o_d = o_e + N, *o_u = o_d + nc, *o_tau = o_u + nu, *o_v = o_tau + n,
          *o_w = o_v + nv, *o_volt = o_w + 6;
 
-  /* h: RNEA at zero acceleration with the current (bias_at_origin), vehicle rows at the origin */
-  double* st = c->st;
-  memcpy(st, eta, 6*sizeof(double));
-  memcpy(st + 6, nu_m, 6*sizeof(double));
-  memcpy(st + 12, q, (size_t)n*sizeof(double));
-  memcpy(st + 12 + n, qd, (size_t)n*sizeof(double));
-  memset(st + 12 + 2*n, 0, (size_t)(6 + n)*sizeof(double));
-  double* tail = st + 18 + 3*n;
-  for (int k = 0; k < 6; k++) tail[k] = has_cur ? cur[1 + k] : 0.0;
-  if (urvm_ctl_rnea(c->mbuf, c->mlen, st, 1, c->ro)) return CEN_RNEA;
+  /* h: RNEA at zero acceleration with the current (bias_at_origin), vehicle rows at the origin; M_hat:
+   * CRBA on the same transforms (assumption A33) */
+  UrvmModel* m = &c->m;
+  double zero3[3] = {0, 0, 0};
+  urvm_model_kinematics(m, eta, nu_m, q, qd, has_cur ? cur + 1 : zero3, has_cur ? cur + 4 : zero3, 1);
+  memset(c->sr, 0, (size_t)N*sizeof(double));     /* zero nu_dot (6) and qdd (n) */
+  urvm_model_rnea(m, c->sr, c->sr + 6, 1, c->ro, c->ro + 6, NULL);
   double x[3];
   cross3(x, c->com0, c->ro);                 /* CoM -> origin */
   for (int k = 0; k < 3; k++) { c->h[k] = c->ro[k]; c->h[3 + k] = c->ro[3 + k] + x[k]; }
@@ -430,8 +287,8 @@ int urvm_cen_update(void* handle, void* driver, const double* in, double* out) {
     if (c->passive) tk = tk + (c->damp[k]*qd[k] + c->stiff[k]*(q[k] - c->sref[k]));
     c->h[6 + k] = tk;
   }
-  outward(c, nu_m, q, qd);
-  crba(c);
+  urvm_model_crba(m, c->H, c->tmp);
+  for (int k = 0; k < n; k++) c->H[N*(6 + k) + 6 + k] += c->arm[k];
 
   /* e, s, r_dot over all N DOFs (sliding) */
   double R[9], Rd[9], Rr[9], qe[4], dp[3];

@@ -18,88 +18,37 @@
 
 #include <mujoco/mujoco.h>
 
+#include "urvm_control.h"
+#include "urvm_env.h"
+#include "urvm_layout.h"
+#include "urvm_loop.h"
+#include "urvm_plugin.h"
+#include "urvm_pool.h"
+#include "urvm_state.h"
+#include "urvm_step.h"
+
 #define LOOP_ABI 2
-#define LOOP_STATE_BOUND 1e10
+#define LOOP_STATE_BOUND URVM_STATE_BOUND   /* a voltage beyond the plant's state bound: diverged */
 
-/* urvm_hydro.c */
-int urvm_instance(const mjModel* m);
-int urvm_step_guarded(const mjModel* m, mjData* d, int inst, mjtNum* last, int* why);
-int urvm_current_at(const mjModel* m, mjData* d, double t, double* out);
-/* urvm_control.c */
-int urvm_ctl_call(void* handle, const double* in, double* volts, int* updated);
-int urvm_ctl_drive(void* handle, double t, const double* eta, const double* nu, const double* omega,
-                   const double* cmd, int is_wrench, int with_u0, double* volts);
-int urvm_ctl_due(const void* handle, double t);
-const double* urvm_ctl_diag(const void* handle);
-
-enum { PILOT_ZERO = 0, PILOT_TABLE = 1, PILOT_PIECEWISE = 2, PILOT_SINUSOID = 3 };
-enum { VOLT_HELD = 0, VOLT_KEEPER = 1, VOLT_WRENCH = 2, VOLT_THRUST = 3 };
-enum { WHY_OK = 0, WHY_DIVERGED = 1, WHY_CURRENT = 2, WHY_CONTROLLER = 3, WHY_VOLTAGE = 4, WHY_MEMORY = 5,
-       WHY_SENSORS = 6, WHY_MEASUREMENT = 7 };
-
-typedef int (*urvm_sense_fn)(void* sensors, double t, const double* truth, double* measured, int size);
-
-/* The layout urvm_mj/loop/native.py mirrors with ctypes (keep the two in the same order). */
-typedef struct {
-  const mjModel* m;
-  mjData* d;
-  int n, h, free_base, record_every;
-  const int *q_adr, *v_adr, *thr_act, *thr_adr;
-  /* pilot: table rows of n per step index; piecewise [nb, breaks nb, taus (nb + 1) x n]; sinusoid
-   * [amplitude n, frequency n, phase n, offset n] */
-  int pilot_kind, pilot_rows;
-  const double* pilot;
-  /* voltages: held `volts`; the keeper `ctl`; or ctl's driver on `cmd` (6 or h) every `hold` steps */
-  int volt_kind, hold, with_u0, current_known;
-  void* ctl;
-  const double* cmd;
-  double* volts;                 /* h: in the held / last voltages, out the last ones */
-  /* sensors (optional): measured = sense(sensors, t, truth) at the keeper's updates */
-  urvm_sense_fn sense;
-  void* sensors;
-  /* records (record_every > 0): rec_state rows [t, qpos, qvel, act], rec_input rows [tau n, volts h],
-   * rec_diag rows of ndiag (keeper), at most rec_cap rows */
-  double *rec_state, *rec_input, *rec_diag;
-  int ndiag, rec_cap, nrec;
-  double* tv;                    /* 6, accumulated |wrench_cmd change| over the updates (keeper) */
-  double* last_wrench;           /* 6 */
-  int has_last_wrench;
-  /* progress */
-  long long k, n_total;          /* next step index; the index of the last sample (no step after it) */
-  int why, code;                 /* the failure (WHY_*) and the controller's code */
-  double* work;                  /* 1 + nq + 2 nv + na + 2 (input size + 12 + 2 n + h) doubles, caller's */
-  double* tau_out;               /* n or NULL: the pilot's torques where the run stopped (the failed
-                                  * index after a failure) */
-  int forward_after;             /* 1: mj_forward at the final state after a good run (dm_control's
-                                  * legacy_step: every derived quantity belongs to the new state) */
-} UrvmLoop;
+/* the layout table of UrvmLoop (urvm_layout.h): Python's ctypes view is built from it */
+#define LF(f, t) URVM_SFIELD(UrvmLoop, f, t)
+static const UrvmLayoutField loop_fields[] = {
+  LF(m, URVM_LT_PTR), LF(d, URVM_LT_PTR), LF(n, URVM_LT_INT), LF(h, URVM_LT_INT), LF(free_base, URVM_LT_INT),
+  LF(record_every, URVM_LT_INT), LF(q_adr, URVM_LT_PTR), LF(v_adr, URVM_LT_PTR), LF(thr_act, URVM_LT_PTR),
+  LF(thr_adr, URVM_LT_PTR), LF(pilot_kind, URVM_LT_INT), LF(pilot_rows, URVM_LT_INT), LF(pilot, URVM_LT_PTR),
+  LF(volt_kind, URVM_LT_INT), LF(hold, URVM_LT_INT), LF(with_u0, URVM_LT_INT), LF(current_known, URVM_LT_INT),
+  LF(ctl, URVM_LT_PTR), LF(cmd, URVM_LT_PTR), LF(volts, URVM_LT_PTR), LF(sense, URVM_LT_PTR),
+  LF(sensors, URVM_LT_PTR), LF(rec_state, URVM_LT_PTR), LF(rec_input, URVM_LT_PTR), LF(rec_diag, URVM_LT_PTR),
+  LF(ndiag, URVM_LT_INT), LF(rec_cap, URVM_LT_INT), LF(nrec, URVM_LT_INT), LF(tv, URVM_LT_PTR),
+  LF(last_wrench, URVM_LT_PTR), LF(has_last_wrench, URVM_LT_INT), LF(k, URVM_LT_INT64),
+  LF(n_total, URVM_LT_INT64), LF(why, URVM_LT_INT), LF(code, URVM_LT_INT), LF(work, URVM_LT_PTR),
+  LF(tau_out, URVM_LT_PTR), LF(forward_after, URVM_LT_INT),
+};
+#undef LF
+const UrvmLayout urvm_layout_loop = URVM_STRUCT_LAYOUT("loop", UrvmLoop, loop_fields);
 
 int urvm_loop_abi(void) { return LOOP_ABI; }
 int urvm_loop_struct_size(void) { return (int)sizeof(UrvmLoop); }
-
-/* urvm_mj.state.free_joint_to_fossen for one state, operation for operation (also urvm_env.c's);
- * quat (or NULL): the unit quaternion [w x y z] on the way (urvm_mj.state.unit_quaternion's bits) */
-void urvm_fossen(const double* qpos, const double* qvel, double eta[6], double nu[6], double* quat) {
-  double w = qpos[3], x = qpos[4], y = qpos[5], z = qpos[6];
-  double v0 = qvel[0], v1 = qvel[1], v2 = qvel[2];
-  double nrm = sqrt(w*w + x*x + y*y + z*z);
-  w = w/nrm; x = x/nrm; y = y/nrm; z = z/nrm;
-  if (quat) { quat[0] = w; quat[1] = x; quat[2] = y; quat[3] = z; }
-  double R00 = 1 - 2*(y*y + z*z), R01 = 2*(x*y - z*w), R02 = 2*(x*z + y*w);
-  double R10 = 2*(x*y + z*w), R11 = 1 - 2*(x*x + z*z), R12 = 2*(y*z - x*w);
-  double R20 = 2*(x*z - y*w), R21 = 2*(y*z + x*w), R22 = 1 - 2*(x*x + y*y);
-  nu[0] = R00*v0 + R10*v1 + R20*v2;
-  nu[1] = R01*v0 + R11*v1 + R21*v2;
-  nu[2] = R02*v0 + R12*v1 + R22*v2;
-  nu[3] = qvel[3]; nu[4] = qvel[4]; nu[5] = qvel[5];
-  double c = hypot(R00, R10);
-  double theta = atan2(-R20, c);
-  double psi = c < 1e-15 ? 0.0 : atan2(R10, R00);      /* urvm_mj.state.GIMBAL_LOCK */
-  double sp = sin(psi), cp = cos(psi);
-  double phi = atan2(sp*R02 - cp*R12, cp*R11 - sp*R01);
-  eta[0] = qpos[0]; eta[1] = qpos[1]; eta[2] = qpos[2];
-  eta[3] = phi; eta[4] = theta; eta[5] = psi;
-}
 
 static void pilot(const UrvmLoop* L, double t, long long k, double* tau) {
   int n = L->n;
@@ -249,16 +198,6 @@ int urvm_loop_run(UrvmLoop* L, long long k_end, int wrench_offset) {
   return WHY_OK;
 }
 
-/* urvm_env.c */
-int urvm_env_station_obs(const double* qpos, const double* qvel, const double* act, int free_base,
-                         const int* q_adr, const int* v_adr, const int* act_adr, int n, int h,
-                         const double* ref, const double* tau, const double* params, double* out);
-#define OBS_REF 10       /* eta0, quat0 */
-
-/* urvm_pool.c */
-typedef void (*urvm_pool_fn)(void* ctx, int chunk);
-void urvm_pool_run(int count, urvm_pool_fn fn, void* ctx);
-
 typedef struct {
   UrvmLoop** loops;
   int count, threads;
@@ -272,7 +211,7 @@ typedef struct {
   const double* params;
 } Batch;
 
-static int station_obs_width(const UrvmLoop* L) { return 23 + 3*L->n + L->h; }
+static int station_obs_width(const UrvmLoop* L) { return URVM_OBS_WIDTH(L->n, L->h); }
 
 /* Loop i of the batch: its input row (the held voltages, or the driver's demand) into its buffer, its
  * nstep steps, then its station-keeping observation and reward (urvm_env.c) into its output row. */

@@ -16,10 +16,10 @@
 #include <stdatomic.h>
 #include <time.h>
 
+#include "urvm_pool.h"
+
 #define POOL_MAX 63
 #define POOL_SPIN_NS 300000L   /* 0.3 ms */
-
-typedef void (*urvm_pool_fn)(void* ctx, int chunk);
 
 typedef struct {
   pthread_t thread;

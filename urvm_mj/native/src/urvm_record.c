@@ -10,14 +10,15 @@
  * acc = J qacc + Jdot qvel (the body-frame derivative of nu),
  *   f = M_RB acc - coriolis(M_RB, nu) - [m R^T g; c x m R^T g] - fluid,
  *   fluid = -M_A (J qacc + Jdot qvel + w x v_f - a_f) + coriolis(M_A, nu_r) + buoyancy + drag
- * (forces.HydroForces.body_terms with the acceleration term), each f taken to the vehicle CoM in the
- * vehicle frame (X f) and summed; the coupling is minus the sum. The drag is the plugin's own law
- * (written once, in urvm_hydro.c): a probe model the caller builds (loop/series.py) holds one free
- * body per arm body with a drag law, with that body's geoms and urvm: annotations and the plugin
- * on for drag alone; at the identity pose with qvel = the body's nu_r its qfrc_passive is the
- * body-frame drag wrench at the origin. The added-mass and buoyancy parameters are the Python force
- * model's (a row per wet body, laid out as urvm_record_field lists) and the current (v_f, a_f) the
- * one it evaluates at t (a row per sample). tests/loop/test_series.py checks every series against
+ * (forces.HydroForces.body_terms with the acceleration term; the laws of urvm_laws.h), each f taken
+ * to the vehicle CoM in the vehicle frame (X f) and summed; the coupling is minus the sum. The drag
+ * is the plugin's: urvm_laws.h's drag laws with the parameters the plugin's parser reads from a probe
+ * model the caller builds (loop/series.py: one free body per arm body with a drag law, with that
+ * body's geoms and urvm: annotations and the plugin on for drag alone), evaluated at the body's
+ * nu_r (what the probe's qfrc_passive is at the identity pose with qvel = nu_r, without stepping it).
+ * The added-mass and buoyancy parameters are the Python force model's (a row per wet body, laid out
+ * as the table record_row lists) and the current (v_f, a_f) the one it evaluates at t (a row per
+ * sample). tests/loop/test_series.py checks every series against
  * records.record.
  *
  * Reads the model, writes only the data it evaluates (left at the last sample) and the outputs. */
@@ -27,51 +28,32 @@
 
 #include <mujoco/mujoco.h>
 
-#define RECORD_ABI 3
+#include "urvm_record.h"
 
-enum { USE_ADDED_MASS = 1, USE_BUOYANCY = 4 };
+#include "urvm_laws.h"
+#include "urvm_layout.h"
+#include "urvm_math.h"
+#include "urvm_parse.h"
+#include "urvm_plugin.h"
 
-/* the wet-body row (Python builds it by name from urvm_record_field) */
+enum { USE_ADDED_MASS = URVM_RECORD_ADDED_MASS, USE_BUOYANCY = URVM_RECORD_BUOYANCY };
+
+/* the wet-body row (Python builds it by name from the table) */
 enum { W_MA = 0, W_MF = 36, W_CB = 37, W_SIZE = 40 };
-
-static const struct { const char* name; int offset, size; } FIELDS[] = {
-  {"added_mass", W_MA, 36}, {"displaced_mass", W_MF, 1}, {"buoyancy_center", W_CB, 3},
+static const UrvmLayoutField record_row_fields[] = {
+  URVM_DFIELD("added_mass", W_MA, 36), URVM_DFIELD("displaced_mass", W_MF, 1),
+  URVM_DFIELD("buoyancy_center", W_CB, 3),
 };
+const UrvmLayout urvm_layout_record_row = URVM_ROW_LAYOUT("record_row", W_SIZE, 0, 0, record_row_fields);
 
-int urvm_record_abi(void) { return RECORD_ABI; }
+int urvm_record_abi(void) { return URVM_RECORD_ABI; }
 int urvm_record_row_size(void) { return W_SIZE; }
 
-/* name of field i of the wet-body row and its offset and size; NULL past the last */
 const char* urvm_record_field(int i, int* offset, int* size) {
-  if (i < 0 || i >= (int) (sizeof(FIELDS)/sizeof(FIELDS[0]))) return NULL;
-  *offset = FIELDS[i].offset;
-  *size = FIELDS[i].size;
-  return FIELDS[i].name;
-}
-
-static inline void rec_cross(mjtNum r[3], const mjtNum a[3], const mjtNum b[3]) {
-  r[0] = a[1]*b[2] - a[2]*b[1];
-  r[1] = a[2]*b[0] - a[0]*b[2];
-  r[2] = a[0]*b[1] - a[1]*b[0];
-}
-
-/* r = A x, A 6x6 row-major */
-static inline void rec_mat6(mjtNum r[6], const mjtNum* A, const mjtNum x[6]) {
-  for (int i = 0; i < 6; i++) {
-    mjtNum s = 0;
-    for (int k = 0; k < 6; k++) s += A[6*i + k]*x[k];
-    r[i] = s;
-  }
-}
-
-/* -C(x) x for a 6x6 inertia M (hydro.coriolis_wrench): p = M x, -[w x p_l; v x p_l + w x p_a] */
-static void rec_coriolis(mjtNum f[6], const mjtNum* M, const mjtNum x[6]) {
-  mjtNum p[6], a[3], b[3], c[3];
-  rec_mat6(p, M, x);
-  rec_cross(a, x + 3, p);
-  rec_cross(b, x, p);
-  rec_cross(c, x + 3, p + 3);
-  for (int i = 0; i < 3; i++) { f[i] = -a[i]; f[3+i] = -(b[i] + c[i]); }
+  if (i < 0 || i >= URVM_NFIELDS(record_row_fields)) return NULL;
+  *offset = record_row_fields[i].off;
+  *size = record_row_fields[i].count;
+  return record_row_fields[i].name;
 }
 
 /* forces.HydroForces.body_terms but the drag, summed, plus the acceleration term -M_A J qacc, body frame
@@ -81,29 +63,26 @@ static void rec_fluid(mjtNum F[6], mjtNum nur[6], const mjtNum* W, const mjtNum 
                       const mjtNum bias[6], const mjtNum Jqacc[6], const mjtNum flow[6],
                       const mjtNum g[3], int flags) {
   mjtNum vf[3], af[3], t[6];
-  for (int i = 0; i < 3; i++) {
-    vf[i] = R[i]*flow[0] + R[3+i]*flow[1] + R[6+i]*flow[2];
-    af[i] = R[i]*flow[3] + R[3+i]*flow[4] + R[6+i]*flow[5];
-  }
+  mat3T_vec(vf, R, flow);
+  mat3T_vec(af, R, flow + 3);
   for (int i = 0; i < 6; i++) { nur[i] = nu[i]; F[i] = 0; }
   for (int i = 0; i < 3; i++) nur[i] -= vf[i];
-  if (flags & USE_ADDED_MASS) {
+  if (flags & USE_ADDED_MASS) {                          /* eq 4.4-4.5 */
     mjtNum acc[6], wv[3];
-    rec_cross(wv, nu + 3, vf);
+    cross3(wv, nu + 3, vf);
     for (int i = 0; i < 3; i++) acc[i] = (wv[i] - af[i]) + bias[i];
     for (int i = 3; i < 6; i++) acc[i] = bias[i];
-    rec_mat6(t, W + W_MA, acc);
-    rec_coriolis(F, W + W_MA, nur);
-    for (int i = 0; i < 6; i++) F[i] -= t[i];
+    urvm_added_mass_wrench(F, W + W_MA, 0, nur, acc, 1);
   }
-  if (flags & USE_BUOYANCY) {
-    mjtNum fb[3], mb[3];
-    for (int i = 0; i < 3; i++) fb[i] = W[W_MF]*(af[i] - (R[i]*g[0] + R[3+i]*g[1] + R[6+i]*g[2]));
-    rec_cross(mb, W + W_CB, fb);
-    for (int i = 0; i < 3; i++) { F[i] += fb[i]; F[3+i] += mb[i]; }
+  if (flags & USE_BUOYANCY) {                            /* eq 4.12-4.13 */
+    mjtNum s[3], Rg[3];
+    mat3T_vec(Rg, R, g);
+    for (int i = 0; i < 3; i++) s[i] = af[i] - Rg[i];
+    urvm_buoyancy(t, W[W_MF], W + W_CB, s);
+    for (int i = 0; i < 6; i++) F[i] += t[i];
   }
   if (flags & USE_ADDED_MASS) {
-    rec_mat6(t, W + W_MA, Jqacc);
+    urvm_inertia_vec(t, W + W_MA, 0, Jqacc);
     for (int i = 0; i < 6; i++) F[i] -= t[i];
   }
 }
@@ -117,10 +96,8 @@ static void rec_body_frame(mjtNum r[6], const mjtNum R[9], const mjtNum* jp, con
     for (int k = 0; k < nv; k++) { sp += jp[nv*i + k]*x[k]; sr += jr[nv*i + k]*x[k]; }
     wp[i] = sp; wr[i] = sr;
   }
-  for (int i = 0; i < 3; i++) {
-    r[i] = R[i]*wp[0] + R[3+i]*wp[1] + R[6+i]*wp[2];
-    r[3+i] = R[i]*wr[0] + R[3+i]*wr[1] + R[6+i]*wr[2];
-  }
+  mat3T_vec(r, R, wp);
+  mat3T_vec(r + 3, R, wr);
 }
 
 /* Plant.coupling_wrench but the drag, at the data's evaluated state (see the top of this file), and
@@ -143,17 +120,18 @@ static void rec_coupling(const mjModel* m, mjData* d, mjtNum out[6], int vehicle
     rec_body_frame(Jqacc, R, jp, jr, d->qacc, nv);
     rec_body_frame(bias, R, jpd, jrd, d->qvel, nv);
     mjtNum wv[3];
-    rec_cross(wv, nu + 3, nu);
+    cross3(wv, nu + 3, nu);
     for (int i = 0; i < 3; i++) bias[i] -= wv[i];
     for (int i = 0; i < 6; i++) acc[i] = Jqacc[i] + bias[i];
     const mjtNum* M = inertia + 36*k;
-    rec_mat6(f, M, acc);
-    rec_coriolis(t, M, nu);
+    urvm_inertia_vec(f, M, 0, acc);
+    urvm_coriolis_wrench(t, M, 0, nu);
     for (int i = 0; i < 6; i++) f[i] -= t[i];
-    mjtNum fg[3], mg[3], mass = m->body_mass[b];
-    for (int i = 0; i < 3; i++) fg[i] = mass*(R[i]*g[0] + R[3+i]*g[1] + R[6+i]*g[2]);
-    rec_cross(mg, m->body_ipos + 3*b, fg);
-    for (int i = 0; i < 3; i++) { f[i] -= fg[i]; f[3+i] -= mg[i]; }
+    /* the weight: a point mass in the field g at the CoM, the form of urvm_buoyancy */
+    mjtNum Rg[3];
+    mat3T_vec(Rg, R, g);
+    urvm_buoyancy(t, m->body_mass[b], m->body_ipos + 3*b, Rg);
+    for (int i = 0; i < 6; i++) f[i] -= t[i];
     if (wet[k] >= 0) {
       rec_fluid(t, nur, rows + W_SIZE*wet[k], R, nu, bias, Jqacc, flow, g, flags);
       for (int i = 0; i < 6; i++) f[i] -= t[i];
@@ -163,15 +141,13 @@ static void rec_coupling(const mjModel* m, mjData* d, mjtNum out[6], int vehicle
     /* to the vehicle frame at its CoM: A = R0^T R, p = R0^T (x_b - c_0); X = [A 0; [p]x A  A] */
     mjtNum A[9], dp[3], p[3], fl[3], nl[3], pf[3];
     for (int i = 0; i < 3; i++) dp[i] = d->xpos[3*b + i] - c0[i];
+    mat3T_vec(p, R0, dp);
     for (int i = 0; i < 3; i++) {
-      p[i] = R0[i]*dp[0] + R0[3+i]*dp[1] + R0[6+i]*dp[2];
       for (int j = 0; j < 3; j++) A[3*i + j] = R0[i]*R[j] + R0[3+i]*R[3+j] + R0[6+i]*R[6+j];
     }
-    for (int i = 0; i < 3; i++) {
-      fl[i] = A[3*i]*f[0] + A[3*i+1]*f[1] + A[3*i+2]*f[2];
-      nl[i] = A[3*i]*f[3] + A[3*i+1]*f[4] + A[3*i+2]*f[5];
-    }
-    rec_cross(pf, p, fl);
+    mat3_vec(fl, A, f);
+    mat3_vec(nl, A, f + 3);
+    cross3(pf, p, fl);
     for (int i = 0; i < 3; i++) { total[i] += fl[i]; total[3+i] += nl[i] + pf[i]; }
     memcpy(nur_out + 6*k, nur, 6*sizeof(mjtNum));
     {
@@ -179,7 +155,7 @@ static void rec_coupling(const mjModel* m, mjData* d, mjtNum out[6], int vehicle
       memset(X, 0, 36*sizeof(mjtNum));
       for (int j = 0; j < 3; j++) {
         mjtNum col[3] = {A[j], A[3+j], A[6+j]}, pc[3];
-        rec_cross(pc, p, col);
+        cross3(pc, p, col);
         for (int i = 0; i < 3; i++) {
           X[6*i + j] = col[i];
           X[6*(3+i) + 3 + j] = col[i];
@@ -196,44 +172,69 @@ static int rec_finite(const mjtNum* x, int n) {
   return 1;
 }
 
-/* The drag of the arm bodies with a probe (probe_of[k] >= 0: its free body in pm), taken to the
- * vehicle CoM and added to the coupling (f - drag in the balance, minus the sum). 0; 1 if not finite. */
-static int rec_drag(const mjModel* pm, mjData* pd, int narm, const int* probe_of, const mjtNum* nur,
-                    const mjtNum* X, mjtNum out[6]) {
+/* The drag laws of the arm bodies: the probe's configuration (its annotations, read as the plugin
+ * reads them) and per arm body k the wet body of probe_of[k]'s free body in it (law[k]; NULL: no drag
+ * law). 0; -1 if the probe's annotations do not parse (it compiled with the plugin, so they do). */
+static int rec_drag_laws(const mjModel* pm, int narm, const int* probe_of, UrvmConfig* cfg,
+                         const UrvmBody** law) {
+  char err[1024];
+  for (int k = 0; k < narm; k++) law[k] = NULL;
+  if (urvm_config_parse(pm, urvm_instance(pm), cfg, err, sizeof(err))) return -1;
   for (int k = 0; k < narm; k++) {
-    if (probe_of[k] >= 0) memcpy(pd->qvel + 6*probe_of[k], nur + 6*k, 6*sizeof(mjtNum));
-  }
-  mj_forward(pm, pd);
-  if (!rec_finite(pd->qfrc_passive, pm->nv)) return 1;
-  for (int k = 0; k < narm; k++) {
-    if (probe_of[k] < 0) continue;
-    const mjtNum *f = pd->qfrc_passive + 6*probe_of[k], *Xk = X + 36*k;
-    for (int i = 0; i < 6; i++) {
-      mjtNum s = 0;
-      for (int j = 0; j < 6; j++) s += Xk[6*i + j]*f[j];
-      out[i] += s;
+    if (probe_of[k] < 0 || 6*probe_of[k] >= pm->nv) continue;
+    int b = pm->dof_bodyid[6*probe_of[k]];
+    for (int i = 0; i < cfg->nbody; i++) {
+      const UrvmBody* B = cfg->bodies + i;
+      if (B->body == b && B->drag != URVM_DRAG_NONE) law[k] = B;
     }
   }
   return 0;
 }
 
-/* Evaluate the nrec samples (rows of `state`: t, qpos, qvel, act; rows of `input`: tau nj, volts nthr;
- * rows of `flow`: the current's world v_f, a_f at t) and write ee (nrec x 3, when ee_site >= 0), thrust
- * (nrec x nthr) and coupling (nrec x 6). arm: the narm arm bodies, inertia their 6x6 rigid inertias
- * (Plant's), wet the index of each one's row in `rows` or -1; pm, pd: the drag probe (NULL: no arm
- * drag) and probe_of each arm body's free body in it or -1. Returns 0; 1 + i when sample i's
- * evaluation is not finite or MuJoCo flagged it (the caller re-evaluates it to raise the Plant's
- * error); -1 out of memory. */
+/* The drag of the arm bodies at their velocities nur relative to the water (the plugin's laws,
+ * body frame at the origin), taken to the vehicle CoM and added to the coupling (f - drag in the
+ * balance, minus the sum). f: 6 narm scratch. 0; 1 if not finite. */
+static int rec_drag(const UrvmConfig* cfg, const UrvmBody* const* law, int narm, const mjtNum* nur,
+                    const mjtNum* X, mjtNum* f, mjtNum out[6]) {
+  for (int k = 0; k < narm; k++) {
+    const UrvmBody* B = law[k];
+    if (!B) continue;
+    if (B->drag == URVM_DRAG_BOX) urvm_box_drag(f + 6*k, nur + 6*k, &B->box, cfg->rho);
+    else urvm_cylinder_drag(f + 6*k, nur + 6*k, &B->cyl, cfg->rho, &cfg->quad);
+    if (!rec_finite(f + 6*k, 6)) return 1;
+  }
+  for (int k = 0; k < narm; k++) {
+    if (!law[k]) continue;
+    const mjtNum *fk = f + 6*k, *Xk = X + 36*k;
+    for (int i = 0; i < 6; i++) {
+      mjtNum sum = 0;
+      for (int j = 0; j < 6; j++) sum += Xk[6*i + j]*fk[j];
+      out[i] += sum;
+    }
+  }
+  return 0;
+}
+
+/* see urvm_record.h */
 int urvm_record_eval(const mjModel* m, mjData* d, int nrec, const mjtNum* state, const mjtNum* input,
                      const mjtNum* flow, int nj, const int* dof_adr, int nthr, const int* thr_act,
                      int vehicle, int narm, const int* arm, const mjtNum* inertia, const int* wet,
-                     const mjtNum* rows, int flags, const mjModel* pm, mjData* pd, const int* probe_of,
+                     const mjtNum* rows, int flags, const mjModel* pm, const int* probe_of,
                      int ee_site, mjtNum* ee, mjtNum* thrust, mjtNum* coupling) {
   int nq = m->nq, nv = m->nv, na = m->na, width = 1 + nq + nv + na;
-  mjtNum* jac = (mjtNum*) malloc((12*nv + 42*narm + 1)*sizeof(mjtNum));
-  if (!jac) return -1;
-  mjtNum *nur = jac + 12*nv, *X = nur + 6*narm;
-  for (int s = 0; s < nrec; s++) {
+  mjtNum* jac = (mjtNum*) malloc((12*nv + 48*narm + 1)*sizeof(mjtNum));
+  const UrvmBody** law = (const UrvmBody**) malloc((narm + 1)*sizeof(UrvmBody*));
+  UrvmConfig cfg;
+  memset(&cfg, 0, sizeof(cfg));
+  if (!jac || !law || (pm && rec_drag_laws(pm, narm, probe_of, &cfg, law))) {
+    urvm_config_free(&cfg);
+    free(law);
+    free(jac);
+    return -1;
+  }
+  mjtNum *nur = jac + 12*nv, *X = nur + 6*narm, *fdrag = X + 36*narm;
+  int rc = 0;
+  for (int s = 0; s < nrec && !rc; s++) {
     const mjtNum *x = state + (size_t) width*s, *u = input + (size_t) (nj + nthr)*s;
     d->time = x[0];
     memcpy(d->qpos, x + 1, nq*sizeof(mjtNum));
@@ -247,17 +248,16 @@ int urvm_record_eval(const mjModel* m, mjData* d, int nrec, const mjtNum* state,
     mj_forward(m, d);
     if (d->warning[mjWARN_BADQACC].number + d->warning[mjWARN_INERTIA].number != warned
         || !rec_finite(d->qacc, nv) || !rec_finite(d->act_dot, na) || !rec_finite(d->actuator_force, m->nu)) {
-      free(jac);
-      return 1 + s;
+      rc = 1 + s;
+      break;
     }
     if (ee_site >= 0) memcpy(ee + 3*s, d->site_xpos + 3*ee_site, 3*sizeof(mjtNum));
     for (int k = 0; k < nthr; k++) thrust[(size_t) nthr*s + k] = d->actuator_force[thr_act[k]];
     rec_coupling(m, d, coupling + 6*s, vehicle, narm, arm, inertia, wet, rows, flow + 6*s, flags, jac, nur, X);
-    if (pm && rec_drag(pm, pd, narm, probe_of, nur, X, coupling + 6*s)) {
-      free(jac);
-      return 1 + s;
-    }
+    if (pm && rec_drag(&cfg, law, narm, nur, X, fdrag, coupling + 6*s)) rc = 1 + s;
   }
+  urvm_config_free(&cfg);
+  free(law);
   free(jac);
-  return 0;
+  return rc;
 }

@@ -18,43 +18,30 @@
 
 #include <mujoco/mujoco.h>
 
-#define REPLAY_ABI 1
-#define REPLAY_MAX_JOINTS 16
+#include "urvm_replay.h"
 
-/* urvm_hydro.c */
-int urvm_instance(const mjModel* m);
-int urvm_step_guarded(const mjModel* m, mjData* d, int inst, mjtNum* last, int* why);
-/* urvm_loop.c */
-void urvm_fossen(const double* qpos, const double* qvel, double eta[6], double nu[6], double* quat);
-/* urvm_pool.c */
-typedef void (*urvm_pool_fn)(void* ctx, int chunk);
-void urvm_pool_run(int count, urvm_pool_fn fn, void* ctx);
+#include "urvm_layout.h"
+#include "urvm_math.h"
+#include "urvm_plugin.h"
+#include "urvm_pool.h"
+#include "urvm_state.h"
+#include "urvm_step.h"
 
-enum { RWHY_OK = 0, RWHY_DIVERGED = 1, RWHY_CURRENT = 2, RWHY_MEMORY = 3, RWHY_PLUGIN = 4, RWHY_SIZE = 5 };
+/* the layout table of UrvmReplay (Python's ctypes view of a job) */
+#define RF(f, t) URVM_SFIELD(UrvmReplay, f, t)
+static const UrvmLayoutField replay_fields[] = {
+  RF(m, URVM_LT_PTR), RF(state, URVM_LT_PTR), RF(n, URVM_LT_INT), RF(every, URVM_LT_INT),
+  RF(q_adr, URVM_LT_PTR), RF(v_adr, URVM_LT_PTR), RF(kp, URVM_LT_PTR), RF(kd, URVM_LT_PTR),
+  RF(ki, URVM_LT_PTR), RF(tau_max, URVM_LT_PTR), RF(dt, URVM_LT_DOUBLE), RF(s, URVM_LT_PTR),
+  RF(q_ref, URVM_LT_PTR), RF(qd_ref, URVM_LT_PTR), RF(lin, URVM_LT_PTR), RF(com, URVM_LT_PTR),
+  RF(rec, URVM_LT_PTR), RF(rec_cap, URVM_LT_INT), RF(nrec, URVM_LT_INT), RF(k, URVM_LT_INT64),
+  RF(n_total, URVM_LT_INT64), RF(why, URVM_LT_INT),
+};
+#undef RF
+const UrvmLayout urvm_layout_replay = URVM_STRUCT_LAYOUT("replay", UrvmReplay, replay_fields);
 
-/* The layout urvm_mj.loop.replay.py mirrors with ctypes (keep the two in one order). */
-typedef struct {
-  const mjModel* m;
-  double* state;                 /* mj_stateSize(m, mjSTATE_INTEGRATION): the state at index k */
-  int n, every;                  /* joints; record every `every` indices */
-  const int *q_adr, *v_adr;      /* n each: the arm joints in qpos / qvel */
-  const double *kp, *kd, *ki, *tau_max;   /* n each: the servo's gains and limits */
-  double dt;                     /* the servo's control period (s) */
-  double* s;                     /* n: the servo's integral state (in and out) */
-  const double *q_ref, *qd_ref;  /* (n_total + 1) x n: the reference at each step index */
-  const double* lin;             /* 6 [X_u Y_v Z_w K_p M_q N_r] or NULL: linear drag at the origin */
-  const double* com;             /* 3: the vehicle CoM (body frame), where the plant takes the wrench */
-  double* rec;                   /* rec_cap rows [t, qpos nq, qvel nv, tau n] */
-  int rec_cap, nrec;
-  long long k, n_total;          /* next step index; the last index (recorded, not stepped) */
-  int why;                       /* RWHY_*; k is then the index whose step failed (undone) */
-} UrvmReplay;
-
-int urvm_replay_abi(void) { return REPLAY_ABI; }
+int urvm_replay_abi(void) { return URVM_REPLAY_ABI; }
 int urvm_replay_struct_size(void) { return (int)sizeof(UrvmReplay); }
-
-/* numpy.clip: NaN passes through */
-static double clip(double x, double lo, double hi) { return x < lo ? lo : (x > hi ? hi : x); }
 
 /* numpy.sign, NaN included (NaN != anything) */
 static double sgn(double x) { return x > 0 ? 1.0 : x < 0 ? -1.0 : x == 0 ? 0.0 : NAN; }
@@ -77,32 +64,29 @@ static void servo(const UrvmReplay* J, const double* q, const double* qd, const 
   }
 }
 
-/* pool_replay._at_com(-lin * nu, com): the wrench -D nu at the vehicle origin, at the CoM */
+/* pool_replay._at_com(-lin * nu, com): the linear damping -D nu (a test load of the replay, not one
+ * of the plant's laws) at the vehicle origin, about the CoM */
 static void drag_at_com(const double* lin, const double* com, const double* nu, double* w) {
-  double f[6];
+  double f[6], s[3] = {-com[0], -com[1], -com[2]};
   for (int i = 0; i < 6; i++) f[i] = -lin[i]*nu[i];
-  double c0 = com[1]*f[2] - com[2]*f[1];
-  double c1 = com[2]*f[0] - com[0]*f[2];
-  double c2 = com[0]*f[1] - com[1]*f[0];
-  w[0] = f[0]; w[1] = f[1]; w[2] = f[2];
-  w[3] = f[3] - c0; w[4] = f[4] - c1; w[5] = f[5] - c2;
+  wrench_shift(w, f, s);
 }
 
 /* Advances job J on data d from index J->k up to (not including) k_end (and at most to n_total, the
- * last index, which is recorded and not stepped). Returns RWHY_OK or the failure (also J->why). */
+ * last index, which is recorded and not stepped). Returns URVM_RWHY_OK or the failure (also J->why). */
 int urvm_replay_run(UrvmReplay* J, mjData* d, long long k_end) {
   const mjModel* m = J->m;
-  int n = J->n, nq = m->nq, nv = m->nv, na = m->na;
+  int n = J->n, nq = m->nq, nv = m->nv;
   int width = 1 + nq + nv + n;
   int inst = urvm_instance(m);
-  if (inst < 0) return J->why = RWHY_PLUGIN;
-  if (n > REPLAY_MAX_JOINTS || nq < 7 || nv < 6 || J->every < 1) return J->why = RWHY_SIZE;
-  mjtNum* last = (mjtNum*) malloc((1 + nq + 2*nv + na)*sizeof(mjtNum));
-  if (!last) return J->why = RWHY_MEMORY;
+  if (inst < 0) return J->why = URVM_RWHY_PLUGIN;
+  if (n > URVM_REPLAY_MAX_JOINTS || nq < 7 || nv < 6 || J->every < 1) return J->why = URVM_RWHY_SIZE;
+  mjtNum* last = (mjtNum*) malloc(urvm_step_scratch_size(m)*sizeof(mjtNum));
+  if (!last) return J->why = URVM_RWHY_MEMORY;
   double* wrench = d->plugin_state + m->plugin_stateadr[inst];
-  double q[REPLAY_MAX_JOINTS], qd[REPLAY_MAX_JOINTS], tau[REPLAY_MAX_JOINTS], eta[6], nu[6];
+  double q[URVM_REPLAY_MAX_JOINTS], qd[URVM_REPLAY_MAX_JOINTS], tau[URVM_REPLAY_MAX_JOINTS], eta[6], nu[6];
   mj_setState(m, d, J->state, mjSTATE_INTEGRATION);
-  J->why = RWHY_OK;
+  J->why = URVM_RWHY_OK;
   if (k_end > J->n_total + 1) k_end = J->n_total + 1;
   for (; J->k < k_end; J->k++) {
     long long k = J->k;
@@ -125,7 +109,10 @@ int urvm_replay_run(UrvmReplay* J, mjData* d, long long k_end) {
     if (J->lin) drag_at_com(J->lin, J->com, nu, wrench);
     else memset(wrench, 0, 6*sizeof(double));
     int why = 0;
-    if (!urvm_step_guarded(m, d, inst, last, &why)) { J->why = why == 2 ? RWHY_CURRENT : RWHY_DIVERGED; break; }
+    if (!urvm_step_guarded(m, d, inst, last, &why)) {
+      J->why = why == 2 ? URVM_RWHY_CURRENT : URVM_RWHY_DIVERGED;
+      break;
+    }
   }
   mj_getState(m, d, J->state, mjSTATE_INTEGRATION);
   free(last);

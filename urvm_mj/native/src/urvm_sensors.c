@@ -15,6 +15,8 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "urvm_sensors.h"
+
 #define SENSORS_VERSION 1
 #define NCH 7
 #define MAX_LATENCY 10000
@@ -176,14 +178,12 @@ void urvm_sensors_set_state(void* p, const double* in) {
   if (s->queue) memcpy(s->queue, in + 3 + 5*NCH + s->size, (size_t)queue_len(s)*sizeof(double));
 }
 
-/* The time of the last update into *t: 1, or 0 before the first (since construction or reset). */
 int urvm_sensors_last_time(const void* p, double* t) {
   const Sensors* s = (const Sensors*)p;
   *t = s->t_last;
   return s->has_t;
 }
 
-/* One controller update at time t: 0 ok, 1 wrong size, 2 time went backwards, 3 t not finite. */
 int urvm_sensors_apply(void* p, double t, const double* truth, double* measured, int size) {
   Sensors* s = (Sensors*)p;
   if (size != s->size) return 1;

@@ -1,0 +1,109 @@
+"""Environment speed rows of ``urvm-mj bench control``: env steps/s of the station-keeping tasks
+(RK4 plant, 10 substeps of 1 ms per 10 ms control step; the compiled path, and the Python loop for
+reference) against the plant alone in the same run (``Plant.step(n=...)`` over as many substeps in
+one call: its C step loop, per 10 substeps), and the batched env (``urvm_mj.env.batch_env.BatchEnv``,
+station_keeping x 8) on 1 and 2 threads.
+
+Single env rows: process CPU time, best of interleaved repeats (the machine may be shared: the
+ratio to the plant alone is the comparable number). Batch rows: wall clock, best of many short
+blocks alternating 1 and 2 threads (a noisy neighbour slows a block, not the best one).
+"""
+import time
+
+import numpy as np
+
+from ..env import BatchEnv, load
+from ..plant import Plant
+
+TARGETS = {"station_keeping_steps_s": 5000.0, "station_keeping_wrench_steps_s": 4000.0,
+           "batch_two_over_one": 1.8}
+BATCH_COPIES = 8
+
+
+def _env(task, loop=None):
+    e = load(task, task_kwargs={"random": 0, "loop": loop}, environment_kwargs={"time_limit": float("inf")})
+    e.reset()
+    return e
+
+
+def _stepper(e):
+    a = np.zeros(e.action_spec().shape)
+
+    def run(n):
+        for _ in range(n):
+            e.step(a)
+    return run
+
+
+def _plant_alone():
+    p = Plant(integrator="rk4")
+    tau, v = np.array([2.5, 0.0, 0.0]), np.zeros(4)
+
+    def run(n):
+        p.step(tau=tau, voltage=v, n=10 * n)
+    return run
+
+
+def _batch(task, steps, repeats):
+    out = {}
+    envs = {th: BatchEnv(task, BATCH_COPIES, seeds=0, threads=th,
+                         environment_kwargs={"time_limit": float("inf")}) for th in (1, 2)}
+    try:
+        a = np.zeros((BATCH_COPIES,) + envs[1].action_spec().shape)
+        for b in envs.values():
+            b.reset()
+            b.step(a)
+        best = {1: np.inf, 2: np.inf}
+        for r in range(max(10, 4 * repeats)):
+            for th in ((1, 2) if r % 2 == 0 else (2, 1)):
+                b = envs[th]
+                t0 = time.perf_counter()
+                for _ in range(steps):
+                    b.step(a)
+                best[th] = min(best[th], time.perf_counter() - t0)
+    finally:
+        for b in envs.values():
+            b.close()
+    for th in (1, 2):
+        out[f"threads_{th}_env_steps_s"] = BATCH_COPIES * steps / best[th]
+    out["two_over_one"] = best[1] / best[2]
+    out["copies"] = BATCH_COPIES
+    return out
+
+
+def env_rows(args):
+    """{"single": {row: {steps_s, over_plant}}, "plant_alone_steps_s", "batch": {...}, "targets"}:
+    env steps/s (one env step = 10 plant steps of 1 ms, RK4)."""
+    steps = max(50, getattr(args, "env_steps", None) or 500)
+    repeats = max(1, getattr(args, "repeats", 3))
+    runs = {"plant alone (per 10 steps)": _plant_alone()}
+    for task in ("station_keeping", "station_keeping_wrench"):
+        runs[task] = _stepper(_env(task))
+        runs[f"{task} (python loop)"] = _stepper(_env(task, "python"))
+    n_of = {k: (steps if "python" not in k else max(20, steps // 10)) for k in runs}
+    best = dict.fromkeys(runs, np.inf)
+    for _ in range(repeats):
+        for k, fn in runs.items():
+            t0 = time.process_time()
+            fn(n_of[k])
+            best[k] = min(best[k], (time.process_time() - t0) / n_of[k])
+    plant = 1.0 / best["plant alone (per 10 steps)"]
+    single = {k: {"steps_s": 1.0 / v, "over_plant": (1.0 / v) / plant} for k, v in best.items()}
+    return {"single": single, "plant_alone_steps_s": plant,
+            "batch": _batch("station_keeping", max(20, steps // 10), repeats),
+            "steps_per_repeat": steps, "repeats": repeats, "targets": TARGETS}
+
+
+def table_rows(report):
+    """The rows for ``bench control``'s table."""
+    t = report["targets"]
+    lines = [f"{'env (RK4, 10 x 1 ms)':<38s} {'env st/s':>9s} {'/plant alone':>12s}"]
+    for k, r in report["single"].items():
+        lines.append(f"{k:<38s} {r['steps_s']:9.0f} {r['over_plant']:12.2f}")
+    lines.append(f"targets: station_keeping >= {t['station_keeping_steps_s']:g} env steps/s, "
+                 f"station_keeping_wrench >= {t['station_keeping_wrench_steps_s']:g} (compiled loop)")
+    b = report["batch"]
+    lines.append(f"batched env (station_keeping x {b['copies']}): 1 thread {b['threads_1_env_steps_s']:.0f} "
+                 f"env steps/s, 2 threads {b['threads_2_env_steps_s']:.0f}, 2/1 = {b['two_over_one']:.2f} "
+                 f"(target >= {t['batch_two_over_one']:g})")
+    return lines
