@@ -5,7 +5,7 @@ import json
 import sys
 
 from . import __version__, viz
-from .bench import BENCHES
+from .bench import BENCHES, run_bench
 from .experiments import pool_replay, registry
 from .experiments.output import OutputError
 from .experiments.runner import RecordingFailed, run_experiment
@@ -100,7 +100,7 @@ def main(argv=None):
         return study_cli.main(args, record=record)
     if args.cmd == "bench":
         m = BENCHES[args.bench]
-        report = m.run(args)
+        report = run_bench(m, args)
         print(json.dumps(report, indent=2) if args.json else m.table(report))
         return 0
     return 1

@@ -2,7 +2,8 @@
 import numpy as np
 import pytest
 
-from urvm_mj.control import allocator
+from urvm_mj.control import StationKeeper, allocator
+from urvm_mj.model import URVM
 from urvm_mj.plant import Plant
 from urvm_mj.thrusters import thruster_map
 
@@ -63,3 +64,12 @@ def test_general_layout_and_errors(rng):
         allocator("even", Lam)
     with pytest.raises(ValueError, match="allocation must be one of"):
         allocator("magic", Lam)
+
+
+@pytest.mark.parametrize("bad, words", [(-20.0, "needs L > 0"), (0.0, "needs L > 0"),
+                                        (float("nan"), "must not be NaN"), ("x", "array of numbers"),
+                                        ((5.0, 5.0), "not below upper"), ((10.0, -10.0), "not below upper")])
+def test_bad_thrust_limits_are_refused_naming_the_value(bad, words):
+    """A negative limit was read as its absolute value and a NaN clipped every thrust to NaN."""
+    with pytest.raises(ValueError, match=words):
+        StationKeeper(URVM.thesis(), thrust_limit=bad)

@@ -204,3 +204,46 @@ def test_path_point_accepts_any_callable_and_names_bad_output():
         IKGains(k_ee=0.0)
     with pytest.raises(ValueError, match="vehicle_task"):
         TaskPriorityReference(URVM.thesis(), path=lambda t: np.zeros(3), vehicle_task="hover")
+
+
+# -- several end effectors (two arms, thesis 3.7) ------------------------------------------------------
+@pytest.mark.parametrize("order", [("tip", "middle"), ("middle", "tip")])
+def test_the_first_end_effector_task_has_priority_over_the_second(order):
+    """Two points of link 3 (its tip and a point a third of the way along) asked to move in
+    conflicting ways with the vehicle held (dofs=()): three joint rates cannot meet six task rows.
+    The task listed first is met exactly (J1 zeta = its rate, away from a singularity: DLS is then the
+    pseudoinverse); the second gets only what the first leaves free; swapping them swaps which is met."""
+    desc = URVM.thesis()
+    model = Model(desc)
+    q0 = np.array([0.3, 0.6, -1.2])
+    st = State(eta=np.zeros(6), q=q0, qd=np.zeros(3))
+    point = {"tip": (0.298, 0.0, 0.0), "middle": (0.1, 0.0, 0.0)}
+    ees = [("link3", point[name]) for name in order]
+    here = [ee_jacobian(model, st, (desc.body_index(n), p))[0] for n, p in ees]
+    # each point asked to move 2 cm away from where it is, in directions the arm cannot serve both
+    targets = [here[0] + (0.02, 0.0, 0.0), here[1] + (0.0, 0.0, 0.02)]
+    ref = TaskPriorityReference(desc, [lambda t, p=p: p for p in targets], dofs=(), end_effectors=ees,
+                                gains=IKGains(k_joint=0.0))
+    m = Measurement(t=0.0, eta=np.zeros(6), nu=np.zeros(6), q=q0, qd=np.zeros(3), tau=np.zeros(3),
+                    omega=np.zeros(4))
+    r = ref(0.0, m)
+    zeta = np.r_[r.nu, r.qd]
+    for k, (name, p) in enumerate(ees):
+        _, J = ee_jacobian(model, st, (desc.body_index(name), p))
+        achieved, asked = J @ zeta, ref.last["ee_task_rate"][k]
+        if k == 0:
+            assert np.linalg.svd(J[:, 6:], compute_uv=False).min() > IKGains().eps   # no damping
+            np.testing.assert_allclose(achieved, asked, atol=1e-12 * np.abs(asked).max())
+        else:
+            assert np.linalg.norm(achieved - asked) > 0.1 * np.linalg.norm(asked)   # not met
+    assert ref.last["ee_ref"].shape == (2, 3)
+
+
+def test_several_end_effectors_need_one_path_each():
+    desc = URVM.thesis()
+    with pytest.raises(ValueError, match="one callable path per end effector"):
+        TaskPriorityReference(desc, lambda t: np.zeros(3), end_effectors=[("link3", (0, 0, 0))] * 2)
+    with pytest.raises(ValueError, match=r"end_effectors\[0\] must be \(body, point\)"):
+        TaskPriorityReference(desc, [lambda t: np.zeros(3)], end_effectors=["link3"])
+    with pytest.raises(ValueError, match="no body named"):
+        TaskPriorityReference(desc, [lambda t: np.zeros(3)], end_effectors=[("hand", (0, 0, 0))])

@@ -6,11 +6,14 @@ files (their ABA runs on the branched tree); the compiled loop equals the Python
 bit, as on one arm."""
 from pathlib import Path
 
+import mujoco
 import numpy as np
 import pytest
 
 import urvm_mj
-from urvm_mj.control import SMCGains, StationKeeper
+from urvm_mj.control import Measurement, SMCGains, StationKeeper
+from urvm_mj.control.centralized import CentralizedGains, CentralizedSMC
+from urvm_mj.control.redundancy import Circle, TaskPriorityReference, path_point
 from urvm_mj.control.smc import DOFS
 from urvm_mj.loop.closed_loop import closed_loop
 from urvm_mj.model import URVM
@@ -98,3 +101,37 @@ def test_the_compiled_loop_equals_the_python_loop_on_two_alpha_5s(heavy_runs, ke
     for name in ("eta", "nu", "q", "qd", "voltage"):
         np.testing.assert_array_equal(heavy_runs[keep, "native"][name], heavy_runs[keep, "python"][name],
                                       err_msg=name)
+
+
+# -- an end-effector task per arm: the centralized controller (App. F) on the thesis dual-arm vehicle ---
+def test_the_centralized_controller_tracks_a_circle_with_each_end_effector():
+    """CentralizedSMC (vehicle x, y, psi and the six joints) tracking the task-priority reference of
+    two end-effector tasks, the port arm's first (``TaskPriorityReference(end_effectors=...)``): each
+    tip goes round a 5 cm circle in 3 s, the two circles mirror images. Measured: 1.08 mm RMS on
+    each arm, 1.9 mm at most; by the symmetry the vehicle does not move sideways or turn."""
+    desc = URVM.from_mjcf(MJCF)
+    est = desc.estimated(scale=1.6, added_mass_coriolis=False, thrusters=False)
+    plant = urvm_mj.Plant(MJCF)
+    plant.set_state(q=(0.3, 0.6, -1.2, -0.3, 0.6, -1.2))
+    sites = [mujoco.mj_name2id(plant.model, mujoco.mjtObj.mjOBJ_SITE, f"{side}_end_effector")
+             for side in ("port", "stbd")]
+    start = [plant.data.site_xpos[s].copy() for s in sites]
+    paths = [Circle(center=tuple(start[0] - (0.05, 0, 0)), radius=0.05, period=3.0),
+             Circle(center=tuple(start[1] - (0.05, 0, 0)), radius=0.05, period=3.0, normal=(0, 0, -1.0))]
+    tips = [("port_link3", (0.298, 0, 0)), ("stbd_link3", (0.298, 0, 0))]
+    ik = TaskPriorityReference(est, paths, dofs=("x", "y", "psi"), vehicle_feedback=True,
+                               end_effectors=tips)
+    ctl = CentralizedSMC(est, gains=CentralizedGains(), dofs=("x", "y", "psi"), reference=ik,
+                         thrust_limit=30.0, torque_limit=10.0)
+    err = []
+    for k in range(3000):
+        cmd = ctl(Measurement.from_plant(plant))
+        plant.step(tau=cmd.tau, voltage=cmd.voltage)
+        if k % 10 == 9:
+            t = plant.state.t
+            err.append([np.linalg.norm(plant.data.site_xpos[s] - path_point(pa, t)[0])
+                        for s, pa in zip(sites, paths)])
+    err = np.array(err)
+    rms = np.sqrt(np.mean(err ** 2, axis=0))
+    assert np.all(rms < 3e-3) and np.all(err.max(axis=0) < 5e-3), (rms, err.max(axis=0))
+    assert abs(plant.state.eta[1]) < 1e-9 and abs(plant.state.eta[5]) < 1e-9

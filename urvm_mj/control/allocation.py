@@ -75,11 +75,22 @@ class PseudoInverse:
 
 
 def _limits(limits, h):
+    """(lo, hi) per thruster from a limit |T| <= L (a number > 0), a pair (lo, hi) for every thruster
+    or a 2 x h array; anything else refused naming the value (a NaN would clip every thrust to NaN,
+    a negative number is not read as its absolute value)."""
     if limits is None:
         return None
-    lim = np.asarray(limits, dtype=float)
+    try:
+        lim = np.asarray(limits, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"thrust limits must be a number, (lo, hi) or a 2 x {h} array of numbers (N), "
+                         f"got {limits!r}") from None
+    if np.any(np.isnan(lim)):
+        raise ValueError(f"thrust limits must not be NaN, got {lim.tolist()}")
     if lim.ndim == 0:
-        lo, hi = -abs(lim) * np.ones(h), abs(lim) * np.ones(h)
+        if not lim > 0:
+            raise ValueError(f"a thrust limit |T| <= L needs L > 0 N, got {float(lim)}")
+        lo, hi = -lim * np.ones(h), lim * np.ones(h)
     elif lim.shape == (2,):
         lo, hi = lim[0] * np.ones(h), lim[1] * np.ones(h)
     elif lim.shape == (2, h):
@@ -87,8 +98,8 @@ def _limits(limits, h):
     else:
         raise ValueError(f"thrust limits must be a number, (lo, hi) or a 2 x {h} array, "
                          f"got shape {lim.shape}")
-    if np.any(lo > hi):
-        raise ValueError(f"thrust limits: lower {lo.tolist()} above upper {hi.tolist()}")
+    if np.any(lo >= hi):
+        raise ValueError(f"thrust limits: lower {lo.tolist()} not below upper {hi.tolist()}")
     return lo, hi
 
 

@@ -36,18 +36,24 @@ from .centralized import Reference, tracking_error
 from .smc import DOFS, dof_index
 
 
-def ee_jacobian(model, state):
-    """(p_ee, J): the end effector's world position and the 3 x (6 + n) map zeta -> its world
-    velocity (vehicle columns from nu in the body frame, then one column per joint)."""
-    if model.ee_pos is None:
-        raise ValueError("ee_jacobian: the description has no end effector")
+def ee_jacobian(model, state, end_effector=None):
+    """(p_ee, J): an end effector's world position and the 3 x (6 + n) map zeta -> its world
+    velocity (vehicle columns from nu in the body frame, then one column per joint).
+    end_effector: (body index, point in that body's frame); default the description's own
+    (``URVM.end_effector`` on ``end_effector_body``)."""
+    if end_effector is None:
+        if model.ee_pos is None:
+            raise ValueError("ee_jacobian: the description has no end effector")
+        end_effector = (model.ee_body, model.ee_pos)
+    body, point = end_effector
     fr = frames(model, state)
-    p_ee = fr[-1][1]
+    R_b, p_b = fr[body]
+    p_ee = p_b + R_b @ np.asarray(point, dtype=float)
     R0, p0 = fr[0]
     J = np.zeros((3, 6 + model.n_joints))
     J[:, :3] = R0
     J[:, 3:6] = -R0 @ skew(R0.T @ (p_ee - p0))
-    i = model.ee_body
+    i = body
     while i > 0:
         link = model.desc.links[i - 1]
         R, p = fr[i]
@@ -82,9 +88,9 @@ def task_priority(tasks, n_var, lambda_max=0.05, eps=0.05, null_velocity=None):
     return z if null_velocity is None else z + N @ null_velocity
 
 
-def manipulability(model, state):
+def manipulability(model, state, end_effector=None):
     """Yoshikawa's w = sqrt(det(J_arm J_arm^T)) of the arm (joint columns of ``ee_jacobian``)."""
-    _, J = ee_jacobian(model, state)
+    _, J = ee_jacobian(model, state, end_effector)
     Ja = J[:, 6:]
     return float(np.sqrt(max(np.linalg.det(Ja @ Ja.T), 0.0)))
 
@@ -177,6 +183,29 @@ class IKGains:
             scalar(getattr(self, f), f"IKGains.{f}", nonneg=True)
 
 
+def _tasks(desc, path, end_effectors):
+    """(paths, end effectors) of a TaskPriorityReference: ([path], [None]) for the description's own
+    end effector, else one resolved (body index, point) per path."""
+    if end_effectors is None:
+        if not callable(path):
+            raise ValueError(f"TaskPriorityReference: path must be callable t -> p, got {path!r}")
+        return [path], [None]
+    ees = list(end_effectors)
+    paths = [path] if callable(path) else list(path)
+    if not ees or len(paths) != len(ees) or not all(callable(p) for p in paths):
+        raise ValueError(f"TaskPriorityReference: end_effectors needs one callable path per end effector "
+                         f"(got {len(ees)} end effectors and path {path!r})")
+    out = []
+    for k, ee in enumerate(ees):
+        try:
+            body, point = ee
+        except (TypeError, ValueError):
+            raise ValueError(f"TaskPriorityReference: end_effectors[{k}] must be (body, point), got {ee!r}") \
+                from None
+        out.append((desc.body_index(body), vector(point, 3, f"end_effectors[{k}] point", default_zero=False)))
+    return paths, out
+
+
 class TaskPriorityReference:
     """reference(t, measurement) -> Reference for ``CentralizedSMC`` (or a joint PD) from an
     end-effector ``path`` (see ``path_point``), integrating the task-priority rates from the first
@@ -191,16 +220,20 @@ class TaskPriorityReference:
     ``dofs=()``, the joint path for a vehicle held still).
     vehicle_feedback: the end-effector task is evaluated with the measured vehicle pose and the
     reference joints (True: the arm's reference compensates the vehicle's tracking error, which a
-    centralized controller can do; False: a purely kinematic reference)."""
+    centralized controller can do; False: a purely kinematic reference).
+    end_effectors: several end effectors, one task each (a vehicle with two arms, thesis 3.7): a
+    sequence of (body, point) -- body a link name or index, point in that body's frame -- with
+    ``path`` then a sequence of as many paths. The tasks keep the order given: the first end effector
+    has priority, the second acts in what the first leaves free, and so on (then the vehicle, then the
+    joints). Default: the description's own end effector and one ``path``."""
 
     def __init__(self, desc, path, dofs=("x", "y", "psi"), gains=None, vehicle_task="station",
-                 q_rest=None, follow_free=True, vehicle_feedback=False, station=None):
+                 q_rest=None, follow_free=True, vehicle_feedback=False, station=None, end_effectors=None):
         self.follow_free = bool(follow_free)
         self.vehicle_feedback = bool(vehicle_feedback)
         self.model = Model(desc)
         self.path = path
-        if not callable(path):
-            raise ValueError(f"TaskPriorityReference: path must be callable t -> p, got {path!r}")
+        self.paths, self.end_effectors = _tasks(desc, path, end_effectors)
         if isinstance(dofs, (str, bytes)):
             raise ValueError(f"TaskPriorityReference: dofs = {dofs!r} must be a sequence of DOF names such "
                              f"as ('x', 'y', 'psi'), not a string")
@@ -229,10 +262,13 @@ class TaskPriorityReference:
         the end-effector task at (eta_ee, q) if given."""
         g, n = self.gains, self.model.n_joints
         st = State(t=t, eta=eta if eta_ee is None else eta_ee, q=q, qd=np.zeros(n))
-        p_ee, J = ee_jacobian(self.model, st)
-        p_d, v_d = path_point(self.path, t)
         c = self.cols
-        tasks = [(J[:, c], v_d + g.k_ee * (p_d - p_ee))]
+        tasks, ees = [], []
+        for path, ee in zip(self.paths, self.end_effectors):        # in priority order
+            p_ee, J = ee_jacobian(self.model, st, ee)
+            p_d, v_d = path_point(path, t)
+            tasks.append((J[:, c], v_d + g.k_ee * (p_d - p_ee)))
+            ees.append((p_ee, p_d, v_d))
         vt = [d for d in self.dofs if self.vehicle_task == "station" or dof_index(d) >= 3]
         if vt:
             e, _, _ = tracking_error(eta, q, self._station)
@@ -245,8 +281,11 @@ class TaskPriorityReference:
         v3[c.size - n:] = qdot
         z = np.zeros(6 + n)
         z[c] = task_priority(tasks, c.size, g.lambda_max, g.eps, null_velocity=v3)
-        self.last = {"ee_ref": p_ee, "ee_desired": p_d, "ee_desired_velocity": v_d,
-                     "ee_task_rate": tasks[0][1], "joint_task_rate": qdot}
+        one = len(ees) == 1      # one end effector: (3,) vectors; several: one row each
+        pick = (lambda k: ees[0][k]) if one else (lambda k: np.array([e[k] for e in ees]))
+        self.last = {"ee_ref": pick(0), "ee_desired": pick(1), "ee_desired_velocity": pick(2),
+                     "ee_task_rate": tasks[0][1] if one else np.array([tk[1] for tk in tasks[:len(ees)]]),
+                     "joint_task_rate": qdot}
         return z
 
     def _manip_gradient(self, t, eta, q, h=1e-5):
@@ -254,8 +293,9 @@ class TaskPriorityReference:
         for j in range(q.size):
             dq = np.zeros(q.size)
             dq[j] = h
-            wp = manipulability(self.model, State(t=t, eta=eta, q=q + dq, qd=np.zeros(q.size)))
-            wm = manipulability(self.model, State(t=t, eta=eta, q=q - dq, qd=np.zeros(q.size)))
+            ee = self.end_effectors[0]
+            wp = manipulability(self.model, State(t=t, eta=eta, q=q + dq, qd=np.zeros(q.size)), ee)
+            wm = manipulability(self.model, State(t=t, eta=eta, q=q - dq, qd=np.zeros(q.size)), ee)
             grad[j] = (wp - wm) / (2 * h)
         return grad
 
