@@ -26,7 +26,7 @@ from .compiled_keeper import library as _ctl_library
 
 ABI = 1
 MAX_DOFS = 4096
-_RC_SINGULAR, _RC_NONFINITE, _RC_RNEA, _RC_RANK, _RC_DRIVER = 3, 2, 4, 5, 10
+_RC_SINGULAR, _RC_NONFINITE, _RC_RANK, _RC_DRIVER = 3, 2, 5, 10
 
 def library():
     """The ctypes library with the urvm_cen_* symbols; raises urvm_mj.native.NativeUnavailable."""

@@ -47,7 +47,7 @@ const UrvmLayout urvm_layout_cen_header = URVM_ROW_LAYOUT("cen_header", CC_LEN, 
  * stiffness n, springref n, Lam 6 x nv (the CoM thruster map, for the wrench output) */
 
 /* return codes */
-enum { CEN_OK = 0, CEN_NONFINITE = 2, CEN_SINGULAR = 3, CEN_RNEA = 4, CEN_RANK = 5, CEN_DRIVER = 10 };
+enum { CEN_OK = 0, CEN_NONFINITE = 2, CEN_SINGULAR = 3, CEN_RANK = 5, CEN_DRIVER = 10 };
 
 typedef struct {
   int nb, n, N, nv, nu, wrench, nc, nf, has_tlim, has_qlim, passive, coriolis, mlen;
